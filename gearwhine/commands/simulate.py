@@ -1,0 +1,260 @@
+"""``gearwhine simulate``: the whole whine chain over a speed sweep → SIM.h5 (+ plots, recording).
+
+``gearwhine simulate FILE --speeds-rpm 100:3000:10 --torque-nm T --out SIM.h5 [--plot DIR]
+[--recording REC.h5 [--duration-s D]]``: excitation (STE, mesh stiffness) → modal basis →
+stationary responses by the iterative spectral method → planet-pass-modulated housing
+acceleration waterfall → sound power. FILE is a gear-set TOML file or a bundled name
+(``neufond2019``).
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+from pathlib import Path
+
+__all__ = ["register"]
+
+
+def register(sub) -> None:
+    """Add the ``simulate`` sub-command."""
+    p = sub.add_parser(
+        "simulate", help="excitation → modes → spectral solver → housing waterfall, Lw (SIM.h5)")
+    p.add_argument("file", metavar="FILE", help="gear-set TOML file or bundled name")
+    p.add_argument("--speeds-rpm", required=True, metavar="START:STOP:STEP",
+                   help="input (sun) speeds: START:STOP:STEP, a comma list, or one value")
+    p.add_argument("--torque-nm", type=float, required=True, help="output (carrier) torque, N m")
+    p.add_argument("--out", required=True, metavar="SIM.h5", help="output HDF5 file")
+    p.add_argument("--plot", metavar="DIR", default=None, help="write PNG plots to DIR")
+    p.add_argument("--recording", metavar="REC.h5", default=None,
+                   help="also write the simulated housing acceleration + 1/rev sun tacho as a "
+                        "continuous recording (gearwhine HDF5 layout; also stored in SIM.h5 "
+                        "under /recording)")
+    p.add_argument("--duration-s", type=float, default=None,
+                   help="recording length: the sweep's duration (default 30 s) or, for one "
+                        "speed, the constant-speed length (default 10 s)")
+    p.add_argument("--sample-rate-hz", type=float, default=25_600.0,
+                   help="recording sample rate (default 25600)")
+    p.add_argument("--model", choices=("lumped", "full"), default="full",
+                   help="modal model: lumped gear set, or gear set + FE housing (default)")
+    p.add_argument("--fmax-hz", type=float, default=10_000.0,
+                   help="every mode below this frequency is kept (default 10000)")
+    p.add_argument("--harmonics", type=int, default=None,
+                   help="mesh harmonics P of the spectral solver (default positions // 2)")
+    p.add_argument("--positions", type=int, default=256,
+                   help="sun positions per mesh period for the excitation (default 256)")
+    p.add_argument("--method", choices=("gmres", "ism", "direct"), default="gmres",
+                   help="spectral solver: Krylov (default), plain ISM fixed point, dense")
+    p.add_argument("--stability", choices=("hill", "floquet", "none"), default="hill",
+                   help="stability check of the stationary response (default hill)")
+    p.add_argument("--window-width", type=float, default=1.0,
+                   help="planet-pass Hann window length in units of T_carrier/N (default 1, "
+                        "eq. 31-32)")
+    p.add_argument("--sensor-angle-deg", type=float, default=0.0,
+                   help="angular position of the housing accelerometer (default 0)")
+    p.add_argument("--freq-resolution-hz", type=float, default=5.0,
+                   help="waterfall bin width (default 5 Hz)")
+    p.set_defaults(func=_run)
+
+
+def _positive(name: str, v: float | None) -> None:
+    from gearwhine.errors import GearwhineInputError
+
+    if v is not None and not (math.isfinite(v) and v > 0):
+        raise GearwhineInputError(f"--{name}={v} must be > 0")
+
+
+def _run(args) -> int:
+    import numpy as np
+
+    from gearwhine.commands._progress import Progress
+    from gearwhine.errors import GearwhineInputError
+    from gearwhine.simulate.excitation import compute_excitation
+    from gearwhine.simulate.gearset import resolve_gearset
+    from gearwhine.simulate.modal import build_modal_basis
+    from gearwhine.simulate.runup import (
+        acoustic_setup,
+        parse_speeds_rpm,
+        simulate_whine,
+        synthesize_run,
+    )
+
+    for name in ("torque-nm", "duration-s", "sample-rate-hz", "fmax-hz", "freq-resolution-hz",
+                 "window-width"):
+        _positive(name, getattr(args, name.replace("-", "_")))
+    if args.harmonics is not None and args.harmonics < 1:
+        raise GearwhineInputError(f"--harmonics={args.harmonics} must be >= 1")
+    if args.duration_s is not None and args.recording is None:
+        raise GearwhineInputError("--duration-s needs --recording")
+    if args.positions < 8:
+        raise GearwhineInputError(f"--positions={args.positions} must be >= 8")
+    if args.harmonics is not None and args.harmonics > args.positions // 2:
+        raise GearwhineInputError(f"--harmonics={args.harmonics} must be <= --positions // 2 = "
+                                  f"{args.positions // 2}")
+    speeds = parse_speeds_rpm(args.speeds_rpm)
+    gs = resolve_gearset(args.file)
+    if args.window_width > gs.n_planets:
+        raise GearwhineInputError(f"--window-width={args.window_width} must be <= the number of "
+                                  f"planets ({gs.n_planets})")
+    out = Path(args.out)
+    if not out.parent.exists():
+        raise GearwhineInputError(f"--out {out}: directory {out.parent} does not exist")
+    exc = compute_excitation(gs, torque_nm=args.torque_nm, n_positions=args.positions,
+                             progress=Progress("excitation"))
+    modal = build_modal_basis(gs, mean_stiffness_n_per_m=exc.mean_stiffness_n_per_m,
+                              model=args.model, fmax_hz=args.fmax_hz,
+                              progress=Progress("modes") if args.model == "full" else None)
+    ac = acoustic_setup(gs)
+    import warnings
+
+    from gearwhine.simulate.runup import HousingRoundoffWarning
+
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", HousingRoundoffWarning)
+        whine = simulate_whine(
+            gs, exc, modal, speeds, critical_hz=ac["critical_hz"], n_harmonics=args.harmonics,
+            method=args.method, stability=args.stability, window_width=args.window_width,
+            sensor_angle_rad=math.radians(args.sensor_angle_deg),
+            freq_resolution_hz=args.freq_resolution_hz, fmax_hz=args.fmax_hz,
+            radiation_model=ac["model"], radiation_exponent=ac["exponent"],
+            progress=Progress("sweep"))
+    for w in caught:
+        if issubclass(w.category, HousingRoundoffWarning):
+            print(f"gearwhine simulate: warning: {w.message}", file=sys.stderr)
+        else:  # not ours: let it through unchanged
+            warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
+    ru = whine.runup
+    rec = None
+    if args.recording is not None:
+        dur = args.duration_s if args.duration_s is not None else (
+            10.0 if speeds.size == 1 else 30.0)
+        run = synthesize_run(whine, gs, duration_s=dur, sample_rate_hz=args.sample_rate_hz)
+        rec = _recording(run, args, gs)
+    from gearwhine.io.simulation_h5 import Simulation, write_simulation
+
+    bad = ~ru.good
+    lw = np.where(bad, np.nan, whine.power.lw_db)
+    lwh = np.where(bad[:, None], np.nan, whine.power.lw_harmonic_db)
+    wf = np.where(bad[:, None], np.nan, whine.waterfall)
+    meta = {
+        "gearset_source": str(gs.source), "torque_nm": args.torque_nm, "model": args.model,
+        "fmax_hz": args.fmax_hz, "n_modes": int(modal.n_modes), "method": args.method,
+        "stability": args.stability, "window_width": args.window_width,
+        "sensor_angle_deg": args.sensor_angle_deg, "critical_frequency_hz": ac["critical_hz"],
+        "radiation_model": ac["model"], "radiation_exponent": ac["exponent"],
+        "radiating_thickness_m": ac["thickness_m"], "air_density_kg_m3": 1.2,
+        "sound_speed_m_s": 343.0, "freq_resolution_hz": args.freq_resolution_hz,
+        "n_unconverged": int((~ru.converged).sum()), "n_unstable": int((~ru.stable).sum()),
+        # housing motion / mesh deflection: below 1e-9 the waterfall and Lw are rounding noise
+        "housing_relative_level": float(whine.housing_level[0]),
+        "surface_relative_level": float(whine.housing_level[1]),
+    }
+    sim = Simulation(
+        speed_rpm=ru.speed_rpm, mesh_frequency_hz=ru.mesh_frequency_hz,
+        carrier_frequency_hz=ru.carrier_frequency_hz, freq_hz=whine.freq_hz,
+        waterfall={"housing": wf}, lw_db=lw, harmonic=ru.harmonic, lw_harmonic_db=lwh,
+        dte_harmonics=ru.dte_harmonics, converged=ru.converged, stable=ru.stable,
+        n_iter=ru.n_iter, excitation=exc, modal=modal, gearset_name=gs.name, metadata=meta)
+    write_simulation(out, sim, recording=rec)
+    if rec is not None:
+        from gearwhine.io import write_recording
+
+        write_recording(args.recording, rec)
+    if args.plot:
+        _plots(Path(args.plot), whine, gs)
+    n_bad_c = int((~ru.converged).sum())
+    n_bad_s = int((~ru.stable).sum())
+    print(f"{out}: {speeds.size} speeds, {modal.n_modes} modes, "
+          f"{n_bad_c} unconverged, {n_bad_s} unstable; Lw max {np.nanmax(lw):.1f} dB")
+    if n_bad_c or n_bad_s:
+        bad_rpm = ", ".join(f"{s:g}" for s in ru.speed_rpm[bad][:10])
+        print(f"gearwhine simulate: warning: unconverged/unstable speeds (rpm): {bad_rpm}"
+              + (" ..." if bad.sum() > 10 else ""), file=sys.stderr)
+    return 0
+
+
+def _recording(run, args, gs):
+    from gearwhine.io.recording import Channel, Recording, Sensor
+
+    acc = Channel(name="housing", unit="m/s^2", quantity="acceleration", data=run.acceleration,
+                  sensor=Sensor(angle_deg=float(args.sensor_angle_deg), direction="radial"),
+                  metadata={"simulated": True})
+    tacho = Channel(name="tacho", unit="V", quantity="tacho", data=run.tacho_v,
+                    pulses_per_rev=1, metadata={"shaft": "sun (input)", "simulated": True})
+    rpm = Channel(name="speed_rpm", unit="rpm", quantity="rpm", data=run.speed_rpm,
+                  metadata={"shaft": "sun (input)", "simulated": True})
+    return Recording(sample_rate_hz=run.sample_rate_hz, channels=(acc, tacho, rpm),
+                     source=f"gearwhine simulate {gs.name}",
+                     metadata={"simulated": True, "gearset": gs.name,
+                               "torque_nm": args.torque_nm})
+
+
+def _plots(folder: Path, whine, gs) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import numpy as np
+
+    folder.mkdir(parents=True, exist_ok=True)
+    ru = whine.runup
+    n = gs.n_planets
+    fm = ru.mesh_frequency_hz
+    # DTE (rms of the fluctuating part) vs mesh frequency
+    dte_rms = np.nanstd(ru.dte, axis=-1) * 1e6
+    fig, axes = plt.subplots(3, 1, figsize=(8, 9), sharex=True)
+    for j in range(n):
+        axes[0].plot(fm, dte_rms[:, j], label=f"e{j + 1} sun-planet {j}")
+        axes[1].plot(fm, dte_rms[:, n + j], label=f"e{n + j + 1} ring-planet {j}")
+        axes[2].plot(fm, np.nanstd(ru.dte[:, j] + ru.dte[:, n + j], axis=-1) * 1e6,
+                     label=f"e{j + 1} + e{n + j + 1}")
+    for ax, title in zip(axes, ("sun-planet meshes", "ring-planet meshes", "sums"), strict=True):
+        ax.set_ylabel("DTE rms (µm)")
+        ax.set_title(title)
+        ax.legend(fontsize=7)
+        ax.grid(alpha=0.3)
+    bad = ~ru.good
+    if bad.any():
+        for ax in axes:
+            for f in fm[bad]:
+                ax.axvline(f, color="r", alpha=0.2, lw=0.5)
+    axes[-1].set_xlabel("mesh frequency (Hz)")
+    fig.tight_layout()
+    fig.savefig(folder / "dte_vs_mesh_frequency.png", dpi=120)
+    plt.close(fig)
+    # waterfall
+    fig, ax = plt.subplots(figsize=(8, 6))
+    ax.set_facecolor(plt.get_cmap("viridis")(0.0))  # empty bins read as "below the scale"
+    wf = whine.waterfall
+    freq = whine.freq_hz
+    df = freq[1] - freq[0]
+    block = max(1, int(np.ceil(freq.size / 1000)))  # ~1 column per pixel: power-sum bins
+    if block > 1:
+        nb = freq.size // block
+        wf = np.sqrt(np.sum(wf[:, : nb * block].reshape(wf.shape[0], nb, block) ** 2, axis=2))
+        freq = freq[: nb * block].reshape(nb, block).mean(axis=1)
+        df = df * block
+    with np.errstate(divide="ignore", invalid="ignore"):
+        db = 20 * np.log10(np.where(wf > 0, wf, np.nan) / 1e-6)
+    top = np.nanmax(db) if np.isfinite(db).any() else 0.0
+    ext = (freq[0] - df / 2, freq[-1] + df / 2, ru.speed_rpm[0], ru.speed_rpm[-1])
+    im = ax.imshow(db, origin="lower", aspect="auto", extent=ext, vmin=top - 80, vmax=top,
+                   cmap="viridis", interpolation="nearest")
+    fig.colorbar(im, ax=ax, label=f"acceleration (dB re 1 µm/s², rms per {df:g} Hz)")
+    ax.set_xlabel("frequency (Hz)")
+    ax.set_ylabel("input speed (rpm)")
+    ax.set_title(f"{gs.name}: housing acceleration (planet-pass modulated)")
+    fig.tight_layout()
+    fig.savefig(folder / "waterfall.png", dpi=120)
+    plt.close(fig)
+    # Lw vs speed
+    fig, ax = plt.subplots(figsize=(8, 4))
+    lw = np.where(ru.good, whine.power.lw_db, np.nan)
+    ax.plot(ru.speed_rpm, lw)
+    ax.set_xlabel("input speed (rpm)")
+    ax.set_ylabel("Lw (dB re 1e-12 W)")
+    ax.set_title(f"{gs.name}: radiated sound power")
+    ax.grid(alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(folder / "lw_vs_speed.png", dpi=120)
+    plt.close(fig)

@@ -1,0 +1,552 @@
+"""Multi-mesh loaded contact of the planetary set per sun position (eq. 9-18).
+
+All 2N meshes are solved at once with the paper's assumptions (Neufond et al. 2019,
+DOI 10.1177/0954406219853313): rigid carrier turning about its theoretical axis, perfect planet
+pivots, ring fixed. For each sun position the node loads P_j (slices of the contact lines of
+mesh j) and the mesh approaches (STE) delta_j minimise the energy of eq. 14/18,
+
+    min  sum_j ( 1/2 P_j^T H_j P_j + e_j^T P_j )
+    s.t. P_j >= 0,                          (eq. 13)
+         sum_{n<N} 1^T P_n = F_T,          (eq. 15; eq. 16 follows with eq. 17)
+         1^T P_n = 1^T P_{n+N},  n < N,    (eq. 17: each planet passes its load to the ring)
+
+whose KKT conditions are the contact equations (eq. 9, 10, 13) with the multipliers delta_j:
+H_j P_j + e_j - delta_j >= 0 complementary to P_j >= 0, and delta_n + delta_{n+N} = delta, the
+same for every planet (eq. 11). H_j is block diagonal over tooth pairs
+(:mod:`gearwhine.simulate.compliance`), so for a given set of loaded nodes (the active set) the
+solution is exact and cheap: per block u = H^-1 1, v = H^-1 e give mesh j the affine law
+F_j = a_j delta_j - c_j (a_j = 1^T u, c_j = 1^T v); per planet the two meshes in series give
+F_n = k_n delta - d_n; sum_n F_n = F_T gives delta.
+
+The active set is found by block principal pivoting (Judice & Pires 1994, Comput Oper Res
+21:587, DOI 10.1016/0305-0548(94)90106-6; Kim & Park 2011, SIAM J Sci Comput 33:3261,
+DOI 10.1137/110821172): all infeasible nodes (loaded with P < 0, or unloaded with a negative gap)
+are exchanged at once while their number decreases, with Murty's single-exchange rule as the
+finite-termination backup. Complementarity is exact (no penalty): at the solution each node has
+either P = 0 and gap >= 0, or gap = 0 to rounding. All sun positions are solved together:
+the batched block solves are numpy ``linalg.solve`` calls over (positions, meshes, pairs).
+
+Mesh j's contact lines: tooth pair i of mesh j at progress fraction p_j (of a mesh period) sits
+(frac(p_j) + i) p_bt - z tan(beta_b) along its path of contact (z across the face width), and
+loads only within the path. p_j follows from the sun position phi (fraction of a mesh period)
+and the phases of :mod:`gearwhine.simulate.phasing`.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from gearwhine.errors import GearwhineInputError
+from gearwhine.simulate.compliance import MeshCompliance, mesh_compliance, pasternak_compliance
+from gearwhine.simulate.gearset import GearSet, ToothModification
+from gearwhine.simulate.geometry import Geometry, compute_geometry
+from gearwhine.simulate.phasing import mesh_phases
+
+__all__ = [
+    "ContactModel",
+    "ContactSolution",
+    "build_contact_model",
+    "mesh_nodes",
+    "assemble_compliance",
+    "solve_contact",
+    "contact_qp_dense",
+    "solve_contact_scipy",
+    "sun_mesh_total_force_n",
+]
+
+_KINDS = ("sun_planet", "planet_ring")
+
+
+def sun_mesh_total_force_n(gs: GearSet, geo: Geometry, output_torque_nm: float) -> float:
+    """F_T (eq. 15): total load along the sun-planet lines of action for an output (carrier)
+    torque, lossless: T_sun = T_out Zs / (Zs + Zr), F_T = T_sun / r_bs (N)."""
+    zs, zr = gs.sun.teeth, gs.ring.teeth
+    return output_torque_nm * zs / (zs + zr) / geo.sun.base_radius_m
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class ContactModel:
+    """Everything the contact solver needs that does not depend on the sun position.
+
+    Attributes
+    ----------
+    gearset : GearSet
+    geometry : Geometry
+    compliance : tuple of MeshCompliance
+        (sun-planet, planet-ring) tables.
+    n_planets, n_slices, n_pairs : int
+    slice_z_m : ndarray (n_slices,)
+        Slice centres across the face width, from -b/2 to b/2.
+    slice_width_m : float
+    mesh_phase_offset : ndarray (2N,)
+        Progress of mesh j at sun position 0, fraction of a mesh period.
+    error_gap_m : ndarray (2N, n_slices)
+        Gap of each mesh from the per-planet errors (position, run-out, tooth, lead), m.
+    """
+
+    gearset: GearSet
+    geometry: Geometry
+    compliance: tuple[MeshCompliance, MeshCompliance]
+    n_planets: int
+    n_slices: int
+    n_pairs: int
+    slice_z_m: NDArray[np.float64]
+    slice_width_m: float
+    mesh_phase_offset: NDArray[np.float64]
+    error_gap_m: NDArray[np.float64]
+
+    def __post_init__(self) -> None:
+        for name in ("slice_z_m", "mesh_phase_offset", "error_gap_m"):
+            a = np.array(getattr(self, name), dtype=float)
+            a.setflags(write=False)
+            object.__setattr__(self, name, a)
+
+    @property
+    def n_meshes(self) -> int:
+        return 2 * self.n_planets
+
+
+def _error_gaps(gs: GearSet, geo: Geometry, z: NDArray) -> NDArray:
+    """Gap (m) per mesh and slice from the per-planet errors; see PlanetErrors for signs."""
+    n = gs.n_planets
+    er = gs.errors
+    a_s, a_r = geo.operating_pressure_angles_rad
+    b = gs.face_width_m
+    out = np.zeros((2 * n, z.size))
+    for k in range(n):
+        # planet displacement u in (radial outward, tangential forward) of the carrier frame
+        u_rad = er.planet_radial_error_m[k]
+        u_tan = -er.planet_position_error_m[k]          # lagging pin = backwards
+        ecc = er.planet_runout_m[k]
+        ph = er.planet_runout_phase_rad[k]
+        u_rad += ecc * math.cos(ph)
+        u_tan += ecc * math.sin(ph)
+        # force on the planet from the sun: (sin a_s, cos a_s); from the ring: (-sin a_r, cos a_r)
+        gap_s = u_rad * math.sin(a_s) + u_tan * math.cos(a_s)
+        gap_r = -u_rad * math.sin(a_r) + u_tan * math.cos(a_r)
+        out[k] = gap_s + er.sun_mesh_tooth_error_m[k] + er.sun_mesh_lead_error_m[k] * z / b
+        out[n + k] = gap_r + er.ring_mesh_tooth_error_m[k] + er.ring_mesh_lead_error_m[k] * z / b
+    return out
+
+
+def build_contact_model(gs: GearSet, *, n_slices: int | None = None) -> ContactModel:
+    """Prepare geometry, compliance tables, phases and error gaps of ``gs``.
+
+    Parameters
+    ----------
+    gs : GearSet
+    n_slices : int, optional
+        Slices per contact line (default ``gs.model.n_slices``).
+    """
+    ns = gs.model.n_slices if n_slices is None else int(n_slices)
+    if ns < 1:
+        raise GearwhineInputError(f"{n_slices=} must be >= 1")
+    geo = compute_geometry(gs)
+    comp = (mesh_compliance(gs, geo, "sun_planet"), mesh_compliance(gs, geo, "planet_ring"))
+    b = gs.face_width_m
+    dz = b / ns
+    z = -b / 2 + dz * (np.arange(ns) + 0.5)
+    shift = b * math.tan(geo.base_helix_angle_rad)
+    n_pairs = max(
+        int(math.floor((geo.mesh(k).path_length_m + abs(shift)) / geo.base_pitch_m)) + 1
+        for k in _KINDS
+    )
+    ph = mesh_phases(gs, geo)
+    return ContactModel(
+        gearset=gs, geometry=geo, compliance=comp, n_planets=gs.n_planets, n_slices=ns,
+        n_pairs=n_pairs, slice_z_m=z, slice_width_m=dz,
+        mesh_phase_offset=ph.mesh_progress_offset, error_gap_m=_error_gaps(gs, geo, z),
+    )
+
+
+def _relief(d: NDArray, depth: float, length: float, shape: str) -> NDArray:
+    if depth <= 0:
+        return np.zeros_like(d)
+    t = np.clip(1.0 - d / length, 0.0, None)
+    return depth * (t if shape == "linear" else t * t)
+
+
+def _gear_rolls(model: ContactModel, kind: str, rho: NDArray):
+    """[(gear, roll on that gear, tip roll, active-start roll, ToothModification)] x 2."""
+    geo = model.geometry
+    gs = model.gearset
+    mesh = geo.mesh(kind)
+    L = mesh.line_of_action_length_m
+    lo, hi = sorted((mesh.path_start_m, mesh.path_end_m))
+    if kind == "sun_planet":
+        s, p = geo.sun, geo.planet
+        return [
+            (L - rho, s.tip_roll_length_m, L - hi, gs.sun.modification, +1),
+            (rho, p.tip_roll_length_m, lo, gs.planet.modification, +1),
+        ]
+    p, r = geo.planet, geo.ring
+    return [
+        (rho, p.tip_roll_length_m, lo, gs.planet.modification, +1),
+        (rho + L, r.tip_roll_length_m, hi + L, gs.ring.modification, -1),
+    ]
+
+
+def _modification_gap(model: ContactModel, kind: str, rho: NDArray, z: NDArray) -> NDArray:
+    """Gap from both gears' tooth modifications at planet roll ``rho`` and face position z."""
+    b = model.gearset.face_width_m
+    gap = np.zeros_like(rho)
+    for roll, tip, start, mod, sign in _gear_rolls(model, kind, rho):
+        mod: ToothModification
+        if mod.tip_relief_m > 0:
+            gap += _relief(sign * (tip - roll), mod.tip_relief_m, mod.tip_relief_length_m,
+                           mod.relief_shape)
+        if mod.root_relief_m > 0:
+            gap += _relief(sign * (roll - start), mod.root_relief_m, mod.root_relief_length_m,
+                           mod.relief_shape)
+        if mod.crowning_m > 0:
+            gap += mod.crowning_m * (2.0 * z / b) ** 2
+    return gap
+
+
+def mesh_nodes(model: ContactModel, phase: NDArray) -> tuple[NDArray, NDArray, NDArray]:
+    """Contact-line nodes of all meshes at sun positions ``phase``.
+
+    Parameters
+    ----------
+    model : ContactModel
+    phase : ndarray (n_pos,)
+        Sun positions as fractions of one mesh period.
+
+    Returns
+    -------
+    roll_m : ndarray (n_pos, 2N, n_pairs, n_slices)
+        Planet roll length of every node (m), NaN outside the path of contact.
+    in_path : ndarray of bool, same shape
+    gap_m : ndarray, same shape
+        Initial gaps e (modifications + errors), m (0 outside the path).
+    """
+    phase = np.asarray(phase, dtype=float)
+    geo = model.geometry
+    n = model.n_planets
+    pb = geo.base_pitch_m
+    tan_bb = math.tan(geo.base_helix_angle_rad)
+    zc = model.slice_z_m + model.gearset.face_width_m / 2  # 0..b
+    prog = phase[:, None] + model.mesh_phase_offset[None, :]          # (n_pos, 2N)
+    frac = prog - np.floor(prog)
+    i = np.arange(model.n_pairs)
+    s = ((frac[:, :, None] + i[None, None, :])[..., None] * pb
+         - (zc * tan_bb)[None, None, None, :])                        # (n_pos, 2N, P, S)
+    roll = np.empty_like(s)
+    in_path = np.empty(s.shape, dtype=bool)
+    gap = np.zeros_like(s)
+    for m_idx, kind in enumerate(_KINDS):
+        mesh = geo.mesh(kind)
+        sl = slice(m_idx * n, (m_idx + 1) * n)
+        ss = s[:, sl]
+        ok = (ss >= 0.0) & (ss <= mesh.path_length_m)
+        rho = mesh.path_start_m + mesh.direction * ss
+        zz = np.broadcast_to(model.slice_z_m, rho.shape)
+        gap[:, sl] = np.where(ok, _modification_gap(model, kind, rho, zz), 0.0)
+        roll[:, sl] = np.where(ok, rho, np.nan)
+        in_path[:, sl] = ok
+    gap += np.where(in_path, model.error_gap_m[None, :, None, :], 0.0)
+    return roll, in_path, gap
+
+
+def assemble_compliance(
+    model: ContactModel, roll_m: NDArray, in_path: NDArray, load_intensity_n_per_m: NDArray
+) -> NDArray:
+    """Compliance blocks H of every tooth pair (eq. 9), m/N.
+
+    Parameters
+    ----------
+    model : ContactModel
+    roll_m, in_path : ndarray (n_pos, 2N, n_pairs, n_slices)
+        From :func:`mesh_nodes`.
+    load_intensity_n_per_m : array_like (2,)
+        Load per unit contact length at which the Hertzian compliance is linearised, per mesh
+        type (sun-planet, planet-ring), N/m.
+
+    Returns
+    -------
+    ndarray (n_pos, 2N, n_pairs, n_slices, n_slices)
+        Symmetric positive definite per pair; identity-padded for nodes outside the path.
+    """
+    n = model.n_planets
+    dz = model.slice_width_m
+    ns = model.n_slices
+    out = np.empty(roll_m.shape + (ns,))
+    w = np.asarray(load_intensity_n_per_m, dtype=float)
+    eye = np.eye(ns)
+    for m_idx, comp in enumerate(model.compliance):
+        sl = slice(m_idx * n, (m_idx + 1) * n)
+        rho = np.where(in_path[:, sl], roll_m[:, sl], comp.roll_m[0])
+        ct = comp.tooth_m2_per_n(rho)                                 # (2, ...)
+        ch = comp.hertz_m2_per_n(rho, w[m_idx])
+        lam = comp.coupling_length_m
+        h = pasternak_compliance(ct[0], dz, lam) + pasternak_compliance(ct[1], dz, lam)
+        h = h + (ch / dz)[..., None] * eye
+        out[:, sl] = h
+    # nodes outside the path: decouple them (identity rows/cols scaled like the diagonal)
+    scale = np.nanmean(np.where(in_path, np.diagonal(out, axis1=-2, axis2=-1), np.nan))
+    m = in_path[..., :, None] & in_path[..., None, :]
+    out = np.where(m, out, 0.0)
+    idx = np.arange(ns)
+    diag = out[..., idx, idx]
+    out[..., idx, idx] = np.where(in_path, diag, scale)
+    return out
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class ContactSolution:
+    """Static equilibrium of all meshes at a batch of sun positions.
+
+    Attributes
+    ----------
+    load_n : ndarray (n_pos, 2N, n_pairs, n_slices)
+        Node loads P (N), 0 where unloaded or outside the path.
+    approach_m : ndarray (n_pos, 2N)
+        Mesh approaches delta_j = STE of each mesh along its line of action (m).
+    mesh_force_n : ndarray (n_pos, 2N)
+        F_j = 1^T P_j (N).
+    tangent_stiffness_n_per_m : ndarray (n_pos, 2N)
+        a_j = 1^T H_S^-1 1 = dF_j / d delta_j at the fixed active set (N/m).
+    total_approach_m : ndarray (n_pos,)
+        delta = delta_n + delta_{n+N} (eq. 11).
+    n_iter : int
+    converged : bool
+    max_complementarity_violation : float
+        Largest max(-P, -gap) residual scaled to N and m.
+    """
+
+    load_n: NDArray[np.float64]
+    approach_m: NDArray[np.float64]
+    mesh_force_n: NDArray[np.float64]
+    tangent_stiffness_n_per_m: NDArray[np.float64]
+    total_approach_m: NDArray[np.float64]
+    n_iter: int
+    converged: bool
+    max_complementarity_violation: float
+
+
+def _active_solve(h, e, act, total_force, n):
+    """Exact solution of the equality-constrained problem for a given active set."""
+    ns = h.shape[-1]
+    a = act.astype(float)
+    idx = np.arange(ns)
+    hm = h * (a[..., :, None] * a[..., None, :])
+    hm[..., idx, idx] += 1.0 - a
+    rhs = np.stack([a, a * e], axis=-1)
+    x = np.linalg.solve(hm, rhs)
+    u, v = x[..., 0], x[..., 1]
+    aj = u.sum(axis=(-1, -2))                                         # (K, 2N)
+    cj = v.sum(axis=(-1, -2))
+    a_s, a_r = aj[:, :n], aj[:, n:]
+    c_s, c_r = cj[:, :n], cj[:, n:]
+    den = a_s + a_r
+    safe = np.where(den > 0, den, 1.0)
+    k_n = np.where(den > 0, a_s * a_r / safe, 0.0)
+    d_n = np.where(den > 0, (a_s * c_r + a_r * c_s) / safe, 0.0)
+    ksum = k_n.sum(axis=1)
+    delta = (total_force + d_n.sum(axis=1)) / np.where(ksum > 0, ksum, np.nan)
+    f_n = k_n * delta[:, None] - d_n
+    # split of delta between the two meshes of each planet
+    big = np.where(act, np.inf, e)
+    emin = np.where(np.isfinite(np.min(np.where(act, np.inf, e), axis=(-1, -2))),
+                    np.min(big, axis=(-1, -2)), 0.0)
+    d_s = np.where(
+        a_s > 0, (f_n + c_s) / np.where(a_s > 0, a_s, 1.0),
+        np.where(a_r > 0, delta[:, None] - (f_n + c_r) / np.where(a_r > 0, a_r, 1.0),
+                 emin[:, :n] - 0.5 * (emin[:, :n] + emin[:, n:] - delta[:, None])),
+    )
+    d_j = np.concatenate([d_s, delta[:, None] - d_s], axis=1)         # (K, 2N)
+    p = d_j[:, :, None, None] * u - v
+    return p, d_j, delta, aj
+
+
+def solve_contact(
+    h: NDArray,
+    e: NDArray,
+    in_path: NDArray,
+    total_force_n: float | NDArray,
+    n_planets: int,
+    *,
+    active0: NDArray | None = None,
+    max_iter: int = 200,
+    rtol: float = 1e-12,
+) -> ContactSolution:
+    """Solve the multi-mesh contact QP (eq. 14-18) at a batch of positions.
+
+    Parameters
+    ----------
+    h : ndarray (K, 2N, P, S, S)
+        Compliance blocks (m/N) from :func:`assemble_compliance`.
+    e : ndarray (K, 2N, P, S)
+        Initial gaps (m).
+    in_path : ndarray of bool (K, 2N, P, S)
+        Nodes that can carry load.
+    total_force_n : float or ndarray (K,)
+        F_T, total sun-mesh load (N, > 0).
+    n_planets : int
+    active0 : ndarray of bool, optional
+        Initial active set (warm start); default every node in the path.
+    max_iter : int
+    rtol : float
+        Feasibility tolerance relative to the node-load and approach scales.
+
+    Returns
+    -------
+    ContactSolution
+    """
+    n = int(n_planets)
+    k_pos = h.shape[0]
+    ft = np.broadcast_to(np.asarray(total_force_n, dtype=float), (k_pos,)).copy()
+    if not np.all(ft > 0):
+        raise GearwhineInputError(f"total_force_n={total_force_n!r} must be > 0")
+    act = in_path.copy() if active0 is None else (active0 & in_path)
+    shape = in_path.shape
+    flat_len = int(np.prod(shape[1:]))
+    best = np.full(k_pos, np.iinfo(np.int64).max)
+    backup = np.full(k_pos, 3)
+    p = np.zeros(shape)
+    d_j = np.zeros((k_pos, 2 * n))
+    delta = np.zeros(k_pos)
+    aj = np.zeros((k_pos, 2 * n))
+    todo = np.arange(k_pos)
+    n_iter = 0
+    viol = 0.0
+    while todo.size and n_iter < max_iter:
+        n_iter += 1
+        hk, ek, ak, mk = h[todo], e[todo], act[todo], in_path[todo]
+        pk, dk, deltak, ajk = _active_solve(hk, ek, ak, ft[todo], n)
+        gap = np.einsum("kmpij,kmpj->kmpi", hk, np.where(ak, pk, 0.0)) + ek - dk[:, :, None, None]
+        tol_p = rtol * ft[todo][:, None, None, None]
+        tol_g = rtol * (np.abs(deltak) + np.max(np.abs(ek), axis=(1, 2, 3)))[:, None, None, None]
+        bad = (ak & (pk < -tol_p)) | (mk & ~ak & (gap < -tol_g))
+        nbad = bad.reshape(todo.size, -1).sum(axis=1)
+        p[todo] = np.where(ak, pk, 0.0)
+        d_j[todo], delta[todo], aj[todo] = dk, deltak, ajk
+        done = nbad == 0
+        if np.any(done):
+            # residual of the accepted solutions: negative loads / gaps within tolerance
+            neg_p = np.where(ak & mk, np.maximum(-pk, 0.0), 0.0) / tol_p * rtol
+            neg_g = np.where(mk & ~ak, np.maximum(-gap, 0.0), 0.0) / tol_g * rtol
+            viol = max(viol, float(np.max(np.maximum(neg_p, neg_g)[done])))
+        # block principal pivoting with Murty backup
+        flip = bad.copy()
+        better = nbad < best[todo]
+        use_backup = ~better & (backup[todo] <= 0) & ~done
+        best[todo] = np.where(better, nbad, best[todo])
+        backup[todo] = np.where(better, 3, np.where(done, backup[todo], backup[todo] - 1))
+        if np.any(use_backup):
+            rows = np.nonzero(use_backup)[0]
+            flat = bad[rows].reshape(rows.size, flat_len)
+            last = flat_len - 1 - np.argmax(flat[:, ::-1], axis=1)
+            single = np.zeros_like(flat)
+            single[np.arange(rows.size), last] = True
+            flip[rows] = single.reshape((rows.size,) + shape[1:])
+        act[todo] = np.where(flip, ~ak, ak) & mk
+        todo = todo[~done]
+    p = np.maximum(p, 0.0)
+    return ContactSolution(
+        load_n=p, approach_m=d_j, mesh_force_n=p.sum(axis=(-1, -2)),
+        tangent_stiffness_n_per_m=aj, total_approach_m=delta, n_iter=n_iter,
+        converged=todo.size == 0, max_complementarity_violation=viol,
+    )
+
+
+def contact_qp_dense(h_k: NDArray, e_k: NDArray, in_path_k: NDArray, total_force_n: float,
+                     n_planets: int):
+    """The QP of one position in dense form: min 1/2 x^T Q x + c^T x, x >= 0, A x = b.
+
+    Parameters
+    ----------
+    h_k, e_k, in_path_k
+        One position's slices of the arrays given to :func:`solve_contact`.
+
+    Returns
+    -------
+    q : ndarray (n_var, n_var), c : ndarray (n_var,), a : ndarray (N + 1, n_var), b : (N + 1,),
+    index : ndarray of int (n_var,) -- flat node index of each variable in (2N, P, S).
+    """
+    n = n_planets
+    m2, npair, ns = in_path_k.shape
+    index = np.flatnonzero(in_path_k.ravel())
+    mesh_of = np.repeat(np.arange(m2), npair * ns)[index]
+    nv = index.size
+    q = np.zeros((nv, nv))
+    pos = {int(f): i for i, f in enumerate(index)}
+    for m in range(m2):
+        for pr in range(npair):
+            nodes = [pos.get((m * npair + pr) * ns + s) for s in range(ns)]
+            sel = [s for s in range(ns) if nodes[s] is not None]
+            if not sel:
+                continue
+            iv = np.array([nodes[s] for s in sel])
+            q[np.ix_(iv, iv)] = h_k[m, pr][np.ix_(sel, sel)]
+    c = e_k.ravel()[index].copy()
+    a = np.zeros((n + 1, nv))
+    b = np.zeros(n + 1)
+    a[0, mesh_of < n] = 1.0
+    b[0] = total_force_n
+    for k in range(n):
+        a[1 + k, mesh_of == k] = 1.0
+        a[1 + k, mesh_of == n + k] = -1.0
+    return q, c, a, b, index
+
+
+def solve_contact_scipy(h_k, e_k, in_path_k, total_force_n, n_planets, *, method="SLSQP",
+                        tol=1e-12, maxiter=2000):
+    """Reference: the same QP for one position with :func:`scipy.optimize.minimize`.
+
+    The QP of :func:`contact_qp_dense` is handed to the generic minimiser in scaled,
+    preconditioned variables: x = P / s (s = F_T / n_var per planet), Q / mean(diag Q) = L L^T
+    (Cholesky) and y = L^T x, so the objective is 1/2 |y|^2 + (L^-1 c)^T y with the linear
+    constraints L^-T y >= 0 and A L^-T y = b / s. The problem is the same; the change of
+    variables only makes the minimiser's identity initial Hessian exact, which lets SLSQP reach
+    the solution to rounding (without it SLSQP stops near sqrt(machine eps) relative, as its
+    test on the objective decrease saturates). ``tol`` is SLSQP's ``ftol``: 1e-12 ends after
+    the exact step; below ~1e-14 rounding noise in the objective keeps it iterating.
+    ``method="trust-constr"`` uses the original bounds-plus-equalities form with the exact
+    Hessian (it stops near 1e-9 relative: its barrier).
+
+    Returns
+    -------
+    load : ndarray shaped like ``in_path_k``
+        Node loads (N).
+    result : scipy.optimize.OptimizeResult
+    """
+    from scipy.linalg import solve_triangular
+    from scipy.optimize import Bounds, LinearConstraint, minimize
+
+    q, c, a, b, index = contact_qp_dense(h_k, e_k, in_path_k, total_force_n, n_planets)
+    ft = float(total_force_n)
+    nv = index.size
+    s = ft * n_planets / nv
+    hs = float(np.mean(np.diag(q)))
+    qs = q / hs
+    cs = c / (hs * s)
+    bs = b / s
+    if method == "SLSQP":
+        low = np.linalg.cholesky(qs)
+        m = solve_triangular(low, np.eye(nv), lower=True).T            # x = m @ y
+        cy = m.T @ cs
+        y0 = low.T @ np.ones(nv)
+        res = minimize(lambda y: 0.5 * y @ y + cy @ y, y0, jac=lambda y: y + cy,
+                       method="SLSQP",
+                       constraints=[{"type": "ineq", "fun": lambda y: m @ y, "jac": lambda y: m},
+                                    {"type": "eq", "fun": lambda y: a @ (m @ y) - bs,
+                                     "jac": lambda y: a @ m}],
+                       options={"ftol": tol, "maxiter": maxiter})
+        x = m @ res.x
+    elif method == "trust-constr":
+        res = minimize(lambda x: 0.5 * x @ qs @ x + cs @ x, np.ones(nv),
+                       jac=lambda x: qs @ x + cs, hess=lambda x: qs, method="trust-constr",
+                       bounds=Bounds(0.0, np.inf), constraints=[LinearConstraint(a, bs, bs)],
+                       options={"gtol": tol, "xtol": tol, "barrier_tol": tol,
+                                "maxiter": maxiter})
+        x = res.x
+    else:
+        raise GearwhineInputError(f"{method=} must be 'SLSQP' or 'trust-constr'")
+    out = np.zeros(in_path_k.size)
+    out[index] = np.maximum(x, 0.0) * s
+    return out.reshape(in_path_k.shape), res

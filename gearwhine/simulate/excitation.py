@@ -1,0 +1,332 @@
+"""Mesh excitations of the planetary set: STE, mesh load, mesh stiffness, spectra (eq. 9-19).
+
+:func:`compute_excitation` solves the multi-mesh contact (:mod:`gearwhine.simulate.contact`) at
+``n_positions`` sun positions uniform over exactly one mesh period, at three torque levels
+T (1 - h), T, T (1 + h) (h = ``torque_step``). The STE, load and load distribution are those at
+T; the mesh stiffness (eq. 19) is the central finite difference in torque
+
+    k_j(theta) = dF_j / d delta_j
+               ~ (F_j(T(1+h)) - F_j(T(1-h))) / (delta_j(T(1+h)) - delta_j(T(1-h)))
+
+per mesh and position: second-order accurate in h, and it captures the non-linearity of the
+Hertzian contact (the compliances are linearised at each level's own load intensity) and changes
+of the loaded zone with load (tooth modifications, errors). A mesh that carries no load at both
+levels has k = 0. The tangent stiffness at a fixed loaded zone, 1^T H_S^-1 1, is kept as
+``tangent_stiffness_n_per_m`` for comparison.
+
+Mesh index j: 0..N-1 sun-planet n, N..2N-1 ring-planet n (n = 0 the reference planet).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from types import MappingProxyType
+from typing import Literal
+
+import numpy as np
+from numpy.typing import NDArray
+
+from gearwhine.errors import GearwhineInputError
+from gearwhine.simulate.contact import (
+    ContactModel,
+    ContactSolution,
+    assemble_compliance,
+    build_contact_model,
+    mesh_nodes,
+    solve_contact,
+    sun_mesh_total_force_n,
+)
+from gearwhine.simulate.gearset import GearSet, resolve_gearset
+
+__all__ = ["Excitation", "Harmonics", "compute_excitation", "harmonics_of"]
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class Harmonics:
+    """One-sided harmonics of per-mesh periodic signals over one mesh period.
+
+    Attributes
+    ----------
+    order : ndarray (H,)
+        Harmonic numbers 1..H of the mesh frequency.
+    complex_amplitude : ndarray (2N, H), complex
+        X_h such that x(phi) = mean + sum_h Re(X_h exp(2 pi i h phi)), phi in mesh periods.
+    amplitude : ndarray (2N, H)
+        |X_h| (same unit as the signal: m for STE, N/m for stiffness, N for load).
+    phase_rad : ndarray (2N, H)
+    mean : ndarray (2N,)
+    quantity : str
+    """
+
+    order: NDArray[np.int64]
+    complex_amplitude: NDArray[np.complex128]
+    amplitude: NDArray[np.float64]
+    phase_rad: NDArray[np.float64]
+    mean: NDArray[np.float64]
+    quantity: str
+
+    def __post_init__(self) -> None:
+        for name in ("order", "complex_amplitude", "amplitude", "phase_rad", "mean"):
+            a = np.array(getattr(self, name))
+            a.setflags(write=False)
+            object.__setattr__(self, name, a)
+
+
+def harmonics_of(x: NDArray, n_harmonics: int = 10, quantity: str = "") -> Harmonics:
+    """Harmonics 1..H of signals ``x`` (2N, n_pos) sampled uniformly over one period."""
+    x = np.asarray(x, dtype=float)
+    n_pos = x.shape[-1]
+    h = int(n_harmonics)
+    if not 1 <= h <= n_pos // 2 - 1:
+        raise GearwhineInputError(f"n_harmonics={n_harmonics!r} must be in [1, {n_pos // 2 - 1}]")
+    spec = np.fft.rfft(x, axis=-1) / n_pos
+    c = 2.0 * spec[..., 1:h + 1]
+    return Harmonics(
+        order=np.arange(1, h + 1), complex_amplitude=c, amplitude=np.abs(c),
+        phase_rad=np.angle(c), mean=spec[..., 0].real, quantity=quantity,
+    )
+
+
+def _ro(a) -> NDArray:
+    arr = np.array(a)
+    arr.setflags(write=False)
+    return arr
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class Excitation:
+    """Parametric excitations of the 2N meshes over one mesh period (SI).
+
+    Attributes
+    ----------
+    ste_m : ndarray (2N, n_pos)
+        Static transmission error of each mesh = its approach along the line of action (m).
+    k_mesh_n_per_m : ndarray (2N, n_pos)
+        Mesh stiffness k_j = dF_j / d delta_j (eq. 19), N/m.
+    load_n : ndarray (2N, n_pos)
+        Transmitted load F_j along the line of action, N.
+    mean_stiffness_n_per_m : ndarray (2N,)
+        Mean of ``k_mesh_n_per_m`` over the period.
+    mesh_phase : ndarray (n_pos,)
+        Sun positions as fractions of one mesh period, k / n_pos, in [0, 1).
+    load_sharing : ndarray (N,)
+        Share of the total sun-side load carried by each planet, mean over the period
+        (sums to 1; 1/N for perfect equal sharing). The ISO load-sharing factor K_gamma is
+        ``load_sharing_factor`` = N x the maximum share.
+    torque_nm : float
+        Output (carrier) torque, N m.
+    n_planets : int
+    total_force_n : float
+        F_T, total load along the sun-planet lines of action (eq. 15), N.
+    tangent_stiffness_n_per_m : ndarray (2N, n_pos)
+        1^T H_S^-1 1 at the fixed loaded zone (N/m).
+    load_distribution_n : ndarray (2N, n_pos, n_pairs, n_slices)
+        Node loads along the contact lines, N (0 unloaded or outside the path).
+    contact_roll_m : ndarray (2N, n_pos, n_pairs, n_slices)
+        Planet roll length of each node (m), NaN outside the path of contact.
+    slice_z_m : ndarray (n_slices,)
+        Slice centres across the face width (m, 0 = mid-face).
+    torque_step : float
+        Relative step of the central difference.
+    gearset_name : str
+    diagnostics : Mapping (read-only)
+        ``converged`` (bool), ``n_iter`` (per torque level), ``max_complementarity_violation``.
+    """
+
+    ste_m: NDArray[np.float64]
+    k_mesh_n_per_m: NDArray[np.float64]
+    load_n: NDArray[np.float64]
+    mean_stiffness_n_per_m: NDArray[np.float64]
+    mesh_phase: NDArray[np.float64]
+    load_sharing: NDArray[np.float64]
+    torque_nm: float
+    n_planets: int
+    total_force_n: float = float("nan")
+    tangent_stiffness_n_per_m: NDArray[np.float64] | None = None
+    load_distribution_n: NDArray[np.float64] | None = None
+    contact_roll_m: NDArray[np.float64] | None = None
+    slice_z_m: NDArray[np.float64] | None = None
+    torque_step: float = float("nan")
+    gearset_name: str = ""
+    diagnostics: dict = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        n = int(self.n_planets)
+        if n < 1:
+            raise GearwhineInputError(f"Excitation: n_planets={self.n_planets!r} must be >= 1")
+        m = 2 * n
+        for name in ("ste_m", "k_mesh_n_per_m", "load_n"):
+            a = np.asarray(getattr(self, name), dtype=float)
+            if a.ndim != 2 or a.shape[0] != m:
+                raise GearwhineInputError(
+                    f"Excitation: {name} has shape {a.shape}, expected ({m}, n_pos)"
+                )
+            if not np.all(np.isfinite(a)):
+                raise GearwhineInputError(f"Excitation: {name} has non-finite values")
+        n_pos = np.shape(self.ste_m)[1]
+        for name in ("k_mesh_n_per_m", "load_n"):
+            if np.shape(getattr(self, name))[1] != n_pos:
+                raise GearwhineInputError(f"Excitation: {name} must have {n_pos} positions")
+        if np.shape(self.mean_stiffness_n_per_m) != (m,):
+            raise GearwhineInputError(f"Excitation: mean_stiffness_n_per_m must have shape ({m},)")
+        ph = np.asarray(self.mesh_phase, dtype=float)
+        if ph.shape != (n_pos,) or np.any(ph < 0) or np.any(ph >= 1):
+            raise GearwhineInputError(
+                f"Excitation: mesh_phase must be ({n_pos},) fractions in [0, 1)"
+            )
+        if np.shape(self.load_sharing) != (n,):
+            raise GearwhineInputError(f"Excitation: load_sharing must have shape ({n},)")
+        if not self.torque_nm > 0:
+            raise GearwhineInputError(f"Excitation: torque_nm={self.torque_nm!r} must be > 0")
+        object.__setattr__(self, "diagnostics", MappingProxyType(dict(self.diagnostics)))
+        object.__setattr__(self, "n_planets", n)
+        object.__setattr__(self, "torque_nm", float(self.torque_nm))
+        for name in ("ste_m", "k_mesh_n_per_m", "load_n", "mean_stiffness_n_per_m", "mesh_phase",
+                     "load_sharing", "tangent_stiffness_n_per_m", "load_distribution_n",
+                     "contact_roll_m", "slice_z_m"):
+            v = getattr(self, name)
+            if v is not None:
+                object.__setattr__(self, name, _ro(np.asarray(v, dtype=float)))
+
+    @property
+    def n_meshes(self) -> int:
+        """2N."""
+        return 2 * self.n_planets
+
+    @property
+    def n_positions(self) -> int:
+        return self.ste_m.shape[1]
+
+    @property
+    def mean_ste_m(self) -> NDArray[np.float64]:
+        """Mean STE per mesh (2N,), m."""
+        return self.ste_m.mean(axis=1)
+
+    @property
+    def load_sharing_factor(self) -> float:
+        """ISO 6336 K_gamma = N x max share (1 for perfect sharing)."""
+        return float(self.n_planets * np.max(self.load_sharing))
+
+    def harmonics(
+        self, n_harmonics: int = 10,
+        quantity: Literal["ste", "stiffness", "load"] = "ste",
+    ) -> Harmonics:
+        """Harmonics 1..``n_harmonics`` of the mesh frequency for each mesh.
+
+        Parameters
+        ----------
+        n_harmonics : int
+        quantity : {"ste", "stiffness", "load"}
+
+        Returns
+        -------
+        Harmonics
+        """
+        x = {"ste": self.ste_m, "stiffness": self.k_mesh_n_per_m, "load": self.load_n}.get(quantity)
+        if x is None:
+            raise GearwhineInputError(f"{quantity=} must be 'ste', 'stiffness' or 'load'")
+        return harmonics_of(x, n_harmonics, quantity)
+
+
+def _level(model: ContactModel, h, gap, ip, ft, w, active0=None) -> ContactSolution:
+    hm = assemble_compliance(model, h, ip, w)
+    return solve_contact(hm, gap, ip, ft, model.n_planets, active0=active0)
+
+
+def compute_excitation(
+    gearset: GearSet | str,
+    *,
+    torque_nm: float | None = None,
+    n_positions: int | None = None,
+    n_slices: int | None = None,
+    torque_step: float | None = None,
+    progress: Callable[[int, int], None] | None = None,
+) -> Excitation:
+    """STE, loads and mesh stiffness of all 2N meshes over one mesh period.
+
+    Parameters
+    ----------
+    gearset : GearSet or str
+        A gear set, a TOML path or a bundled name (``"neufond2019"``).
+    torque_nm : float, optional
+        Output (carrier) torque, N m (default: the set's ``output_torque_nm``).
+    n_positions : int, optional
+        Sun positions per mesh period (uniform, phase k / n_positions); default the set's
+        ``[model] n_positions`` (256).
+    n_slices : int, optional
+        Slices across the face width per contact line; default ``[model] n_slices`` (20).
+    torque_step : float, optional
+        Relative torque step h of the central difference (default ``gearset.model``).
+    progress : callable (done, total), optional
+
+    Returns
+    -------
+    Excitation
+
+    Examples
+    --------
+    >>> exc = compute_excitation("neufond2019", torque_nm=100.0, n_positions=64, n_slices=8)
+    >>> exc.ste_m.shape, round(float(exc.load_sharing.sum()), 12)
+    ((6, 64), 1.0)
+    """
+    gs = resolve_gearset(gearset)
+    torque = gs.output_torque_nm if torque_nm is None else float(torque_nm)
+    if not (np.isfinite(torque) and torque > 0):
+        raise GearwhineInputError(f"torque_nm={torque_nm!r} must be > 0")
+    n_positions = gs.model.n_positions if n_positions is None else n_positions
+    n_slices = gs.model.n_slices if n_slices is None else n_slices
+    if isinstance(n_positions, bool) or int(n_positions) != n_positions or n_positions < 8:
+        raise GearwhineInputError(f"n_positions={n_positions!r} must be an integer >= 8")
+    if isinstance(n_slices, bool) or int(n_slices) != n_slices or not 1 <= n_slices <= 400:
+        raise GearwhineInputError(f"n_slices={n_slices!r} must be an integer in [1, 400]")
+    step = gs.model.torque_step if torque_step is None else float(torque_step)
+    if not 0.0 < step < 0.5:
+        raise GearwhineInputError(f"torque_step={torque_step!r} must be in (0, 0.5)")
+    n_pos = int(n_positions)
+    model = build_contact_model(gs, n_slices=int(n_slices))
+    geo = model.geometry
+    n = gs.n_planets
+    phase = np.arange(n_pos) / n_pos
+    roll, ip, gap = mesh_nodes(model, phase)
+    ft = sun_mesh_total_force_n(gs, geo, torque)
+    eps = np.array([geo.sun_planet.contact_ratio, geo.planet_ring.contact_ratio])
+    w_unit = 1.0 / (n * gs.face_width_m * eps)        # load intensity per N of F_T
+    total = 3
+    if progress:
+        progress(0, total)
+    sol0 = _level(model, roll, gap, ip, ft, ft * w_unit)
+    if progress:
+        progress(1, total)
+    sols = []
+    for i, s in enumerate((-step, step)):
+        f = ft * (1.0 + s)
+        sols.append(_level(model, roll, gap, ip, f, f * w_unit,
+                           active0=sol0.load_n > 0))
+        if progress:
+            progress(2 + i, total)
+    lo, hi = sols
+    df = hi.mesh_force_n - lo.mesh_force_n
+    dd = hi.approach_m - lo.approach_m
+    loaded = (np.abs(df) > 1e-9 * ft)
+    k = np.where(loaded, df / np.where(loaded, dd, 1.0), 0.0)        # (n_pos, 2N)
+    force = sol0.mesh_force_n
+    share = force[:, :n].mean(axis=0) / ft
+    diags = {
+        "converged": bool(sol0.converged and lo.converged and hi.converged),
+        "n_iter": [sol0.n_iter, lo.n_iter, hi.n_iter],
+        "max_complementarity_violation": max(sol0.max_complementarity_violation,
+                                             lo.max_complementarity_violation,
+                                             hi.max_complementarity_violation),
+    }
+    if not diags["converged"]:
+        raise RuntimeError(f"contact solver did not converge: {diags}")
+    return Excitation(
+        ste_m=sol0.approach_m.T, k_mesh_n_per_m=k.T, load_n=force.T,
+        mean_stiffness_n_per_m=k.mean(axis=0), mesh_phase=phase, load_sharing=share,
+        torque_nm=torque, n_planets=n, total_force_n=ft,
+        tangent_stiffness_n_per_m=sol0.tangent_stiffness_n_per_m.T,
+        load_distribution_n=np.moveaxis(sol0.load_n, 0, 1),
+        contact_roll_m=np.moveaxis(roll, 0, 1), slice_z_m=model.slice_z_m,
+        torque_step=step, gearset_name=gs.name, diagnostics=diags,
+    )
