@@ -1,0 +1,667 @@
+"""``gearwhine orders | waterfall | sidebands | compare``: order analysis of recordings.
+
+REC is any file :func:`gearwhine.io.load_recording` reads, or ``STORE.h5:RUN``. Heavy imports
+(matplotlib, h5py, pandas) happen inside the functions so ``gearwhine --help`` stays fast.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+from pathlib import Path
+from typing import Any
+
+from gearwhine.errors import GearwhineInputError
+
+__all__ = ["register", "PlotStyle", "plot_map", "plot_families"]
+
+REFS = ("sun", "carrier", "mesh")
+
+
+class PlotStyle:
+    """Shared figure defaults (H6's review may reuse the plot helpers of this module)."""
+
+    dpi = 120
+    cmap = "viridis"
+
+
+# ---------------------------------------------------------------------------------------------
+# argument helpers
+
+
+def _floats(text: str, what: str) -> list[float]:
+    try:
+        vals = [float(v) for v in text.split(",") if v.strip()]
+    except ValueError:
+        raise GearwhineInputError(f"{what}={text!r} is not a comma-separated list of numbers")\
+            from None
+    if not vals or not all(math.isfinite(v) for v in vals):
+        raise GearwhineInputError(f"{what}={text!r} must hold finite numbers")
+    return vals
+
+
+def _add_source(p: argparse.ArgumentParser, *, rec: bool = True) -> None:
+    if rec:
+        p.add_argument("rec", metavar="REC", help="recording (any format load_recording reads, "
+                       "or STORE.h5:RUN)")
+    p.add_argument("--channel", help="signal channel (default: the first acceleration channel)")
+    p.add_argument("--tacho", help="tacho or rpm channel (default: the channel whose quantity "
+                   "is tacho, else rpm)")
+    p.add_argument("--ppr", type=int, help="tacho pulses per revolution (default: the "
+                   "channel's pulses_per_rev, else 1)")
+    p.add_argument("--tacho-shaft", choices=REFS,
+                   help="shaft the tacho sits on (default: the recording's tacho_shaft "
+                   "metadata, else sun = input)")
+    p.add_argument("--reference", choices=REFS, default="sun",
+                   help="shaft whose speed defines order 1 (default sun)")
+    p.add_argument("--gearset", help="gear-set TOML (or a bundled name, e.g. neufond2019) for "
+                   "the tooth counts; default the recording's gearset metadata, else the "
+                   "bundled seed set")
+    p.add_argument("--teeth", help="ZS,ZR,N instead of --gearset (e.g. 27,108,3)")
+    p.add_argument("--smoothing-revs", type=float, default=1.0,
+                   help="tacho speed averaged over this many revolutions (default 1; more "
+                   "lowers the reference phase noise that high orders multiply)")
+    p.add_argument("--track-order", type=float,
+                   help="no tacho: follow this order of --tacho-shaft (tacho-less rpm)")
+    p.add_argument("--rpm-range", help="LO,HI search range for --track-order, rpm")
+
+
+def register(sub) -> None:
+    p = sub.add_parser("orders", help="order cuts (COT or Vold-Kalman) of a recording → CSV")
+    _add_source(p)
+    p.add_argument("--orders", required=True, help="orders, comma separated (e.g. 21.6,43.2)")
+    p.add_argument("--method", choices=("cot", "vkf"), default="cot")
+    p.add_argument("--bandwidth", type=float,
+                   help="band (cot: full width, default the window main lobe; vkf: -3 dB "
+                   "full width, default 2 %% of the order)")
+    p.add_argument("--bandwidth-unit", choices=("order", "percent", "hz"),
+                   help="unit of --bandwidth (default: order for cot, hz for vkf)")
+    p.add_argument("--order-resolution", type=float, default=0.1,
+                   help="order resolution of the COT map (default 0.1)")
+    p.add_argument("--rpm-step", type=float, default=10.0,
+                   help="rows every RPM_STEP rpm (power average; 0: one row per COT frame)")
+    p.add_argument("--csv", required=True, help="output CSV: rpm (of the --reference shaft) + "
+                   "one column per order headed as given, rms in the channel's unit")
+    p.set_defaults(func=_cmd_orders)
+
+    p = sub.add_parser("waterfall", help="rpm-frequency (or order) waterfall → PNG / CSV")
+    _add_source(p)
+    p.add_argument("--kind", choices=("freq", "order"), default="freq")
+    p.add_argument("--resolution", type=float,
+                   help="Hz (freq, default 5) or orders (order, default 0.1)")
+    p.add_argument("--max-freq", type=float, help="upper frequency, Hz (default Nyquist)")
+    p.add_argument("--max-order", type=float, default=100.0, help="upper order (order maps)")
+    p.add_argument("--rpm-step", type=float, help="average rows per rpm step")
+    p.add_argument("--scaling", choices=("rms", "peak", "power", "psd"), default="rms")
+    p.add_argument("--window", default="hann")
+    p.add_argument("--orders", help="orders to overlay as lines (freq maps)")
+    p.add_argument("--db-range", type=float, default=60.0, help="colour range, dB")
+    p.add_argument("--png", help="output figure")
+    p.add_argument("--csv", help="output CSV (rpm rows, one column per bin)")
+    p.set_defaults(func=_cmd_waterfall)
+
+    p = sub.add_parser("sidebands", help="planetary sideband families around mesh harmonics")
+    _add_source(p)
+    p.add_argument("--harmonics", default="1", help="mesh harmonics, comma separated")
+    p.add_argument("--n-max", type=int, default=6, help="largest sideband offset, carrier "
+                   "orders")
+    p.add_argument("--order-resolution", type=float, default=0.25,
+                   help="resolution in carrier orders (default 0.25)")
+    p.add_argument("--rpm-step", type=float, help="average rows per step of the --reference "
+                   "rpm")
+    p.add_argument("--csv", required=True, help="output CSV (wide: rpm, energy_ratio, "
+                   "asymmetry, one column per carrier order); a .lines.csv beside it")
+    p.add_argument("--png", help="output figure")
+    p.set_defaults(func=_cmd_sidebands)
+
+    p = sub.add_parser("compare", help="score a simulation against a measured run-up")
+    p.add_argument("--sim", required=True, help="simulated recording, SIM.h5:recording or a "
+                   "simulation file")
+    p.add_argument("--measured", required=True, help="measured recording (REC)")
+    _add_source(p, rec=False)
+    p.add_argument("--sim-channel", help="simulated channel (default: --channel if present, "
+                   "else the first acceleration channel)")
+    p.add_argument("--orders", help="orders of --reference (default mesh harmonics 1-3)")
+    p.add_argument("--harmonics", default="1,2", help="mesh harmonics for sideband scores")
+    p.add_argument("--n-max", type=int, default=6)
+    p.add_argument("--freq-resolution", type=float, default=5.0, help="Hz")
+    p.add_argument("--max-freq", type=float, help="Hz (default: 1.2 x the highest order at "
+                   "the top speed)")
+    p.add_argument("--rpm-step", type=float, default=25.0)
+    p.add_argument("--out", required=True, help="output folder")
+    p.set_defaults(func=_cmd_compare)
+
+
+# ---------------------------------------------------------------------------------------------
+# inputs
+
+
+def _kinematics(args, rec=None) -> Any:
+    """Tooth counts: --teeth, else --gearset, else the recording's ``gearset`` metadata
+    (``bundled:NAME`` or a path), else the bundled seed set."""
+    from gearwhine.correlate import PlanetaryKinematics, kinematics_from_gearset
+
+    if getattr(args, "teeth", None):
+        v = _floats(args.teeth, "--teeth")
+        if len(v) != 3 or any(x != int(x) for x in v):
+            raise GearwhineInputError(f"--teeth={args.teeth!r} must be ZS,ZR,N integers")
+        return PlanetaryKinematics(z_sun=int(v[0]), z_ring=int(v[1]), n_planets=int(v[2]))
+    name = getattr(args, "gearset", None)
+    if not name and rec is not None:
+        meta = str(rec.metadata.get("gearset", "") or "")
+        name = meta.split(":", 1)[1] if meta.startswith("bundled:") else (meta or None)
+    if name and name.startswith("bundled:"):
+        name = name.split(":", 1)[1]
+    try:
+        from gearwhine.simulate import gearset as gs_mod
+    except ImportError:  # H2's module not available: the seed set's numbers
+        if name:
+            raise GearwhineInputError(f"--gearset={name!r}: gear-set reader not available") \
+                from None
+        return PlanetaryKinematics(z_sun=27, z_ring=108, n_planets=3)
+    if name and Path(name).exists():
+        return kinematics_from_gearset(gs_mod.load_gearset(name))
+    return kinematics_from_gearset(gs_mod.load_gearset(
+        gs_mod.bundled_gearset_path(name or "neufond2019")))
+
+
+def _load(path: str):
+    from gearwhine.io import load_recording
+
+    return load_recording(path)
+
+
+def _signal_channel(rec, name: str | None):
+    if name:
+        return rec.channel(name)
+    acc = rec.channels_of("acceleration") or tuple(
+        c for c in rec.channels if c.quantity not in ("tacho", "rpm"))
+    if not acc:
+        raise GearwhineInputError(f"{rec.source or 'recording'}: no signal channel; channels "
+                                  f"are {list(rec.channel_names)}")
+    return acc[0]
+
+
+def _reference_rpm(rec, args, kin):
+    """(rpm of --reference sampled like the recording, description)."""
+    from gearwhine.correlate import rpm_from_channel, rpm_from_order, rpm_from_tacho
+
+    fs = rec.sample_rate_hz
+    if args.track_order:
+        if not args.rpm_range:
+            raise GearwhineInputError("--track-order needs --rpm-range LO,HI")
+        lo_hi = _floats(args.rpm_range, "--rpm-range")
+        if len(lo_hi) != 2:
+            raise GearwhineInputError(f"--rpm-range={args.rpm_range!r} must be LO,HI")
+        sig = _signal_channel(rec, args.channel)
+        prof = rpm_from_order(sig.data, fs, order=args.track_order, rpm_range=tuple(lo_hi))
+        what = f"tacho-less (order {args.track_order:g} of the tacho shaft)"
+    else:
+        meta_tacho = rec.metadata.get("tacho_channel")
+        if args.tacho:
+            ch = rec.channel(args.tacho)
+        elif meta_tacho and meta_tacho in rec.channel_names:
+            ch = rec.channel(meta_tacho)
+        else:
+            cands = rec.channels_of("tacho") or rec.channels_of("rpm")
+            if not cands:
+                raise GearwhineInputError(
+                    f"{rec.source or 'recording'}: no tacho or rpm channel (channels "
+                    f"{list(rec.channel_names)}); give --tacho NAME or --track-order"
+                )
+            ch = cands[0]
+        if ch.quantity == "rpm" or ch.unit in ("rpm", "1/min", "rev/min", "rad/s"):
+            prof = rpm_from_channel(ch.data, fs, unit=ch.unit if ch.unit else "rpm")
+            what = f"rpm channel {ch.name!r}"
+        else:
+            ppr = args.ppr or ch.pulses_per_rev or int(
+                rec.metadata.get("tacho_pulses_per_rev", 0) or 1)
+            if ppr < 1:
+                raise GearwhineInputError(f"--ppr={ppr} must be >= 1")
+            prof = rpm_from_tacho(ch.data, fs, pulses_per_rev=ppr,
+                                  smoothing_revs=getattr(args, "smoothing_revs", 1.0))
+            p = prof.pulses
+            what = (f"tacho {ch.name!r} ({ppr} ppr, {p.n_pulses} pulses, {p.n_inserted} "
+                    f"inserted, {p.n_removed} removed)")
+    shaft = args.tacho_shaft or str(rec.metadata.get("tacho_shaft", "sun") or "sun")
+    if shaft not in REFS:
+        raise GearwhineInputError(f"{rec.source or 'recording'}: tacho_shaft={shaft!r} is not "
+                                  f"one of {list(REFS)}; give --tacho-shaft")
+    rpm = kin.convert_rpm(prof.rpm, shaft, args.reference)
+    import numpy as np
+
+    if np.any(rpm <= 0):
+        raise GearwhineInputError(f"{what}: speed is not > 0 everywhere "
+                                  f"(min {float(np.min(rpm)):g} rpm)")
+    return rpm, what
+
+
+# ---------------------------------------------------------------------------------------------
+# commands
+
+
+def _cmd_orders(args) -> int:
+    import numpy as np
+
+    import gearwhine.correlate as gc
+
+    labels = [t.strip() for t in args.orders.split(",") if t.strip()]
+    orders = _floats(args.orders, "--orders")
+    if any(o <= 0 for o in orders):
+        raise GearwhineInputError(f"--orders={args.orders!r} must be > 0")
+    rec = _load(args.rec)
+    kin = _kinematics(args, rec)
+    sig = _signal_channel(rec, args.channel)
+    rpm, what = _reference_rpm(rec, args, kin)
+    fs = rec.sample_rate_hz
+    if args.method == "cot":
+        unit = args.bandwidth_unit or "order"
+        bw = args.bandwidth
+        top = max(orders) + (0 if bw is None else (
+            bw if unit == "order" else bw / 100 * max(orders) if unit == "percent"
+            else bw / (float(np.min(rpm)) / 60.0)))
+        max_order = max(1.25 * top, max(orders) + 10 * args.order_resolution)
+        m = gc.order_map(sig.data, fs, rpm, order_resolution=args.order_resolution,
+                         max_order=max_order, rpm_step=args.rpm_step or None)
+        cuts = gc.order_cuts(m, orders, bandwidth=bw, bandwidth_unit=unit,
+                             labels=tuple(labels))
+    else:
+        unit = args.bandwidth_unit or "hz"
+        if unit == "order":
+            raise GearwhineInputError("--method vkf takes --bandwidth-unit hz or percent")
+        if args.bandwidth is None:
+            kw = {"bandwidth_percent": 2.0}
+        elif unit == "hz":
+            kw = {"bandwidth_hz": args.bandwidth}
+        else:
+            kw = {"bandwidth_percent": args.bandwidth}
+        res = gc.vold_kalman(sig.data, fs, rpm, orders, labels=tuple(labels),
+                             return_waveforms=False, **kw)
+        cuts = res.cuts_by_rpm(args.rpm_step or 10.0)
+    df = cuts.to_frame()
+    out = Path(args.csv)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    df.to_csv(out, index=False)
+    print(f"orders: {sig.name!r} [{sig.unit} rms], rpm from {what}; {len(df)} rows, "
+          f"{args.method} -> {out}", file=sys.stderr)
+    return 0
+
+
+def plot_map(ax, spectral_map, *, db_range: float = 60.0, reference: float = 1.0,
+             title: str = "", unit: str = "") -> Any:
+    """Draw an OrderMap / Waterfall / PowerMap in dB on ``ax``; returns the image."""
+    import numpy as np
+
+    db = spectral_map.level_db(reference)
+    top = float(np.nanmax(db)) if np.isfinite(db).any() else 0.0
+    im = ax.imshow(db, origin="lower", aspect="auto", extent=spectral_map.extent(),
+                   vmin=top - db_range, vmax=top, cmap=PlotStyle.cmap, interpolation="nearest")
+    kind = getattr(spectral_map, "axis_kind", "freq")
+    ax.set_xlabel("frequency [Hz]" if kind == "freq" else "order")
+    ax.set_ylabel("rpm")
+    if title:
+        ax.set_title(title, fontsize=9)
+    return im
+
+
+def _figure(nrows: int = 1, ncols: int = 1, **kw):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt, *plt.subplots(nrows, ncols, **kw)
+
+
+def _cmd_waterfall(args) -> int:
+    import numpy as np
+
+    import gearwhine.correlate as gc
+
+    if not args.png and not args.csv:
+        raise GearwhineInputError("waterfall needs --png and/or --csv")
+    rec = _load(args.rec)
+    kin = _kinematics(args, rec)
+    sig = _signal_channel(rec, args.channel)
+    rpm, what = _reference_rpm(rec, args, kin)
+    fs = rec.sample_rate_hz
+    if args.kind == "freq":
+        m = gc.rpm_frequency_map(sig.data, fs, rpm, freq_resolution_hz=args.resolution or 5.0,
+                                 max_freq_hz=args.max_freq, window=args.window,
+                                 rpm_step=args.rpm_step, scaling=args.scaling)
+    else:
+        m = gc.order_map(sig.data, fs, rpm, order_resolution=args.resolution or 0.1,
+                         max_order=args.max_order, window=args.window, rpm_step=args.rpm_step,
+                         scaling=args.scaling)
+    if args.csv:
+        import pandas as pd
+
+        df = pd.DataFrame(m.amplitude, columns=[f"{v:g}" for v in m.axis])
+        df.insert(0, "rpm", m.rpm)
+        Path(args.csv).parent.mkdir(parents=True, exist_ok=True)
+        df.to_csv(args.csv, index=False)
+    if args.png:
+        plt, fig, ax = _figure(figsize=(8, 5))
+        im = plot_map(ax, m, db_range=args.db_range,
+                      title=f"{Path(args.rec).name} — {sig.name} ({args.scaling})\n"
+                            f"rpm of the {args.reference} from {what}")
+        label = {"rms": "rms", "peak": "peak", "power": "mean square",
+                 "psd": "PSD"}[args.scaling]
+        fig.colorbar(im, ax=ax, label=f"dB re 1 {sig.unit} ({label})")
+        if args.orders and args.kind == "freq":
+            r = np.array([m.rpm.min(), m.rpm.max()])
+            for o in _floats(args.orders, "--orders"):
+                ax.plot(o * r / 60.0, r, "w--", lw=0.8)
+                ax.text(o * r[1] / 60.0, r[1], f" {o:g}", color="w", fontsize=7,
+                        va="top")
+            ax.set_xlim(m.extent()[:2])
+            ax.set_ylim(m.extent()[2:])
+        Path(args.png).parent.mkdir(parents=True, exist_ok=True)
+        fig.tight_layout()
+        fig.savefig(args.png, dpi=PlotStyle.dpi)
+        plt.close(fig)
+    print(f"waterfall: {sig.name!r}, {m.amplitude.shape[0]} rows x {m.amplitude.shape[1]} "
+          f"bins -> {args.png or ''} {args.csv or ''}".rstrip(), file=sys.stderr)
+    return 0
+
+
+def _carrier_map(x, fs, rpm_ref, kin, reference, *, order_resolution, max_order, rpm_step):
+    import gearwhine.correlate as gc
+
+    rpm_c = kin.convert_rpm(rpm_ref, reference, "carrier")
+    step = None if rpm_step is None else float(kin.convert_rpm(rpm_step, reference, "carrier"))
+    m = gc.order_map(x, fs, rpm_c, order_resolution=order_resolution, max_order=max_order,
+                     rpm_step=step)
+    return m
+
+
+def _families(cmap, kin, harmonics, n_max):
+    import gearwhine.correlate as gc
+
+    return [gc.sideband_family(cmap, kin, reference="carrier", harmonic=h, n_max=n_max)
+            for h in harmonics]
+
+
+def _cmd_sidebands(args) -> int:
+    import pandas as pd
+
+    harmonics = [int(h) for h in _floats(args.harmonics, "--harmonics")]
+    rec = _load(args.rec)
+    kin = _kinematics(args, rec)
+    sig = _signal_channel(rec, args.channel)
+    rpm, what = _reference_rpm(rec, args, kin)
+    top = (max(harmonics) * kin.z_ring + args.n_max + 2)
+    cmap = _carrier_map(sig.data, rec.sample_rate_hz, rpm, kin, args.reference,
+                        order_resolution=args.order_resolution, max_order=top,
+                        rpm_step=args.rpm_step)
+    fams = _families(cmap, kin, harmonics, args.n_max)
+    rpm_ref = kin.convert_rpm(fams[0].rpm, "carrier", args.reference)
+    wide, lines = [], []
+    for f in fams:
+        d = f.to_frame().drop(columns=["rpm"])
+        d = d.rename(columns={"energy_ratio": f"energy_ratio_h{f.theory.harmonic}",
+                              "asymmetry": f"asymmetry_h{f.theory.harmonic}"})
+        wide.append(d)
+        ln = f.lines_frame()
+        ln.insert(0, "harmonic", f.theory.harmonic)
+        lines.append(ln)
+    df = pd.concat([pd.DataFrame({"rpm": rpm_ref})] + wide, axis=1)
+    out = Path(args.csv)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    df.to_csv(out, index=False)
+    lines_path = out.with_suffix(".lines.csv")
+    pd.concat(lines, ignore_index=True).to_csv(lines_path, index=False)
+    if args.png:
+        plot_families(args.png, fams, rpm_ref, title=f"{Path(args.rec).name} — {sig.name}",
+                      unit=sig.unit, reference=args.reference)
+    print(f"sidebands: {sig.name!r}, harmonics {harmonics}, rpm from {what} -> {out}, "
+          f"{lines_path}", file=sys.stderr)
+    return 0
+
+
+def plot_families(path, fams, rpm_ref, *, title: str = "", unit: str = "",
+                  reference: str = "sun", others=None) -> None:
+    """One panel per family: level of each surviving line (solid) and cancelling line
+    (dotted) versus rpm; ``others`` (sim families) dashed in the same colours."""
+    import numpy as np
+
+    plt, fig, axes = _figure(len(fams), 1, figsize=(8, 3.2 * len(fams)), squeeze=False)
+    for i, f in enumerate(fams):
+        ax = axes[i, 0]
+        for j, q in enumerate(f.theory.carrier_orders):
+            surv = f.theory.labels[j] == "survives"
+            db = 20 * np.log10(np.maximum(f.amplitude[:, j], 1e-300))
+            line, = ax.plot(rpm_ref, db, "-" if surv else ":", lw=1.2 if surv else 0.7,
+                            color=None if surv else "0.6",
+                            label=f"{q} ({f.theory.offsets[j]:+d})" if surv else None)
+            if others is not None and surv:  # overlay the surviving lines only
+                g = others[i]
+                ax.plot(g[1], 20 * np.log10(np.maximum(g[0].amplitude[:, j], 1e-300)), "--",
+                        color=line.get_color(), lw=0.9)
+        ax.set_xlabel(f"{reference} rpm")
+        ax.set_ylabel(f"dB re 1 {unit} rms")
+        ax.set_title(f"{title}  mesh harmonic {f.theory.harmonic}: carrier orders "
+                     f"(solid: survive, dotted: cancel)", fontsize=8)
+        ax.legend(fontsize=6, ncol=4)
+        ax.grid(alpha=0.3)
+    fig.tight_layout()
+    Path(path).parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=PlotStyle.dpi)
+    plt.close(fig)
+
+
+# ---------------------------------------------------------------------------------------------
+# compare
+
+
+def _simulation_source(path: str):
+    """('recording', Recording) or ('lines', Simulation-like) for --sim."""
+    p = Path(path.split(":", 1)[0]) if ":" in path and not Path(path).exists() else Path(path)
+    if ":" not in path and p.suffix.lower() in (".h5", ".hdf5", ".hdf") and p.exists():
+        import h5py
+
+        with h5py.File(p, "r") as f:
+            fmt = f.attrs.get("format", f.attrs.get("gearwhine_format", ""))
+            fmt = fmt.decode() if isinstance(fmt, bytes) else str(fmt)
+            has_rec = "recording" in f
+        if fmt in ("gearwhine-simulation", "gearwhine.simulation"):
+            if has_rec:
+                return "recording", _load(f"{p}:recording")
+            return "lines", _read_sim_lines(p)
+    return "recording", _load(path)
+
+
+def _read_sim_lines(path: Path):
+    """speed_rpm, freq_hz and waterfall/<sensor> of SIM.h5 (H4's layout, read directly so the
+    comparison needs nothing else from the file)."""
+    import types
+
+    import h5py
+    import numpy as np
+
+    with h5py.File(path, "r") as f:
+        missing = [k for k in ("speed_rpm", "freq_hz", "waterfall") if k not in f]
+        if missing:
+            raise GearwhineInputError(f"{path}: simulation file lacks {missing} and /recording")
+        wf = {k: np.asarray(v[()], dtype=np.float64) for k, v in f["waterfall"].items()}
+        return types.SimpleNamespace(speed_rpm=np.asarray(f["speed_rpm"][()], float),
+                                     freq_hz=np.asarray(f["freq_hz"][()], float),
+                                     waterfall=wf, source=str(path))
+
+
+def _sim_lines_waterfall(sim, channel: str | None, freq_resolution_hz: float):
+    """Waterfall of a simulation file's line spectra (sun rpm assumed for speed_rpm)."""
+    import numpy as np
+
+    import gearwhine.correlate as gc
+
+    wf = dict(sim.waterfall)
+    if not wf:
+        raise GearwhineInputError(f"{getattr(sim, 'source', 'simulation')}: no waterfall")
+    name = channel if channel in wf else next(iter(wf))
+    amp = np.asarray(wf[name], dtype=np.float64)
+    speed = np.asarray(sim.speed_rpm, float)
+    freq = np.asarray(sim.freq_hz, float)
+    ok = np.all(np.isfinite(amp), axis=1) & np.isfinite(speed)  # unconverged rows are NaN
+    if not ok.any():
+        raise GearwhineInputError(f"{getattr(sim, 'source', 'simulation')}: every speed of "
+                                  f"waterfall {name!r} is NaN (unconverged)")
+    speed, amp = speed[ok], amp[ok]
+    return name, gc.waterfall_from_lines(speed, freq, amp,
+                                         freq_resolution_hz=freq_resolution_hz), (speed, freq, amp)
+
+
+def _cmd_compare(args) -> int:
+    import pandas as pd
+
+    import gearwhine.correlate as gc
+
+    meas = _load(args.measured)
+    kin = _kinematics(args, meas)
+    ref = args.reference
+    orders = (_floats(args.orders, "--orders") if args.orders
+              else [kin.mesh_order(ref, h) for h in (1, 2, 3)])
+    labels = ([t.strip() for t in args.orders.split(",") if t.strip()] if args.orders
+              else [f"{o:g}" for o in orders])
+    harmonics = [int(h) for h in _floats(args.harmonics, "--harmonics")]
+    out = Path(args.out)
+    msig = _signal_channel(meas, args.channel)
+    mrpm, mwhat = _reference_rpm(meas, args, kin)
+    fs_m = meas.sample_rate_hz
+    fmax = args.max_freq or min(fs_m / 2, 1.2 * max(orders) * float(mrpm.max()) / 60.0)
+    df_hz = args.freq_resolution
+    mwf = gc.rpm_frequency_map(msig.data, fs_m, mrpm, freq_resolution_hz=df_hz,
+                               max_freq_hz=fmax, rpm_step=args.rpm_step)
+    mo = max(orders) * 1.25
+    res_o = 0.1
+    mmap = gc.order_map(msig.data, fs_m, mrpm, order_resolution=res_o, max_order=mo,
+                        rpm_step=args.rpm_step)
+    mcuts = gc.order_cuts(mmap, orders, labels=tuple(labels))
+    floor = gc.noise_floor_cuts(mmap, mcuts)
+
+    kind, sim = _simulation_source(args.sim)
+    sim_fams = None
+    if kind == "recording":
+        ssig = _signal_channel(sim, args.sim_channel or (
+            args.channel if args.channel in sim.channel_names else None))
+        # the simulated recording's own tacho (its metadata / channel ppr, sun by default)
+        sargs = argparse.Namespace(**{**vars(args), "tacho": None, "channel": ssig.name,
+                                      "track_order": None, "ppr": None, "tacho_shaft": None})
+        srpm, swhat = _reference_rpm(sim, sargs, kin)
+        fs_s = sim.sample_rate_hz
+        swf = gc.rpm_frequency_map(ssig.data, fs_s, srpm, freq_resolution_hz=df_hz,
+                                   max_freq_hz=min(fmax, fs_s / 2), rpm_step=args.rpm_step)
+        smap = gc.order_map(ssig.data, fs_s, srpm, order_resolution=res_o, max_order=mo,
+                            rpm_step=args.rpm_step)
+        scuts = gc.order_cuts(smap, orders, labels=tuple(labels))
+        sname = ssig.name
+    else:
+        sname, swf, raw = _sim_lines_waterfall(sim, args.sim_channel or args.channel, df_hz)
+        swhat = "simulation speeds"
+        if ref != "sun":
+            swf = gc.Waterfall(freq_hz=swf.freq_hz, rpm=kin.convert_rpm(swf.rpm, "sun", ref),
+                               time_s=swf.time_s, amplitude=swf.amplitude, density=swf.density,
+                               freq_resolution_hz=swf.freq_resolution_hz, scaling="rms",
+                               window=swf.window, enbw=swf.enbw)
+        scuts = gc.order_cuts(swf, orders, bandwidth=2 * df_hz, bandwidth_unit="hz",
+                              labels=tuple(labels), warn_narrow=False)
+
+    out.mkdir(parents=True, exist_ok=True)
+    written = []
+
+    def save(df, name):
+        df.to_csv(out / name, index=False)
+        written.append(name)
+
+    save(gc.order_cut_scores(scuts, mcuts, noise_floor=floor), "order_scores.csv")
+    f_scale = 1.0
+    save(gc.resonance_scores(scuts, mcuts, order_frequency_scale=f_scale, noise_floor=floor),
+         "resonances.csv")
+    grid = gc.common_grid(swf, mwf, rpm_step=args.rpm_step, axis_step=df_hz)
+    sg = gc.to_common_grid(swf, grid, label="sim")
+    mg = gc.to_common_grid(mwf, grid, label="measured")
+    sim_score = gc.waterfall_similarity(sg, mg)
+    save(sim_score.to_frame(), "waterfall_similarity.csv")
+    save(scuts.to_frame(), "order_cuts_sim.csv")
+    save(mcuts.to_frame(), "order_cuts_measured.csv")
+
+    # sideband families: measured by COT in carrier orders; simulated likewise or from lines
+    sb_rows, sb_sum = [], []
+    meas_fams = None
+    try:
+        top = max(harmonics) * kin.z_ring + args.n_max + 2
+        mc = _carrier_map(msig.data, fs_m, mrpm, kin, ref, order_resolution=0.25,
+                          max_order=top, rpm_step=args.rpm_step)
+        meas_fams = _families(mc, kin, harmonics, args.n_max)
+        if kind == "recording":
+            sc = _carrier_map(ssig.data, fs_s, srpm, kin, ref, order_resolution=0.25,
+                              max_order=top, rpm_step=args.rpm_step)
+        else:
+            # the simulation's own lines (speed_rpm of the sun), not the coarse common grid
+            rpm_c = kin.convert_rpm(raw[0], "sun", "carrier")
+            sc = gc.order_map_from_lines(rpm_c, raw[1], raw[2], order_resolution=0.25,
+                                         max_order=top)
+        sim_fams = _families(sc, kin, harmonics, args.n_max)
+        for fs_, fm_ in zip(sim_fams, meas_fams, strict=True):
+            sb_rows.append(gc.sideband_scores(fs_, fm_))
+            sb_sum.append(gc.sideband_summary(fs_, fm_))
+        save(pd.concat(sb_rows, ignore_index=True), "sideband_scores.csv")
+        save(pd.concat(sb_sum, ignore_index=True), "sideband_summary.csv")
+    except GearwhineInputError as exc:
+        print(f"compare: sideband scores skipped: {exc}", file=sys.stderr)
+
+    _plot_compare(out, swf, mwf, sg, mg, sim_score, scuts, mcuts, floor, msig.unit, ref)
+    written += ["waterfalls.png", "order_cuts.png"]
+    if meas_fams and sim_fams:
+        plot_families(out / "sidebands.png", meas_fams,
+                      kin.convert_rpm(meas_fams[0].rpm, "carrier", ref),
+                      title="measured (solid; grey dotted: cancelling) vs sim (dashed)",
+                      unit=msig.unit, reference=ref,
+                      others=[(g, kin.convert_rpm(g.rpm, "carrier", ref)) for g in sim_fams])
+        written.append("sidebands.png")
+    print(f"compare: measured {msig.name!r} (rpm from {mwhat}) vs sim {sname!r} "
+          f"({swhat}); wrote {', '.join(written)} in {out}", file=sys.stderr)
+    return 0
+
+
+def _plot_compare(out, swf, mwf, sg, mg, score, scuts, mcuts, floor, unit, ref) -> None:
+    import numpy as np
+
+    plt, fig, axes = _figure(1, 3, figsize=(15, 4.8))
+    top = np.nanmax(mg.level_db())
+    for ax, m, t in ((axes[0], mg, "measured"), (axes[1], sg, "simulated")):
+        db = m.level_db()
+        im = ax.imshow(db, origin="lower", aspect="auto", extent=m.extent(), vmin=top - 60,
+                       vmax=top, cmap=PlotStyle.cmap, interpolation="nearest")
+        ax.set_title(f"{t} (common grid)", fontsize=9)
+        ax.set_xlabel("frequency [Hz]")
+        ax.set_ylabel(f"{ref} rpm")
+    fig.colorbar(im, ax=axes[1], label=f"dB re 1 {unit} rms")
+    im = axes[2].imshow(score.level_error_db, origin="lower", aspect="auto",
+                        extent=mg.extent(), vmin=-20, vmax=20, cmap="RdBu_r",
+                        interpolation="nearest")
+    axes[2].set_title(f"sim − measured, corr {score.correlation:.2f}, "
+                      f"shift {score.shift:+.1f} Hz", fontsize=9)
+    axes[2].set_xlabel("frequency [Hz]")
+    fig.colorbar(im, ax=axes[2], label="dB")
+    fig.tight_layout()
+    fig.savefig(out / "waterfalls.png", dpi=PlotStyle.dpi)
+    plt.close(fig)
+
+    n = mcuts.orders.size
+    plt, fig, axes = _figure(n, 1, figsize=(8, 2.8 * n), squeeze=False)
+    for j in range(n):
+        ax = axes[j, 0]
+        ax.plot(mcuts.rpm, mcuts.level_db()[:, j], "k-", lw=1.2, label="measured")
+        ax.plot(scuts.rpm, scuts.level_db()[:, j], "C3--", lw=1.2, label="simulated")
+        ax.plot(floor.rpm, floor.level_db()[:, j], ":", color="0.5", lw=0.8,
+                label="measured floor")
+        ax.set_title(f"order {mcuts.labels[j]} ({ref})", fontsize=9)
+        ax.set_ylabel(f"dB re 1 {unit} rms")
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=7)
+    axes[-1, 0].set_xlabel(f"{ref} rpm")
+    fig.tight_layout()
+    fig.savefig(out / "order_cuts.png", dpi=PlotStyle.dpi)
+    plt.close(fig)

@@ -1,0 +1,178 @@
+"""rpm–frequency waterfalls: a short-time Fourier transform per time step or per rpm step.
+
+Each row is the one-sided spectrum of a frame of ``round(fs / freq_resolution_hz)`` samples,
+tagged with the mean reference speed over the frame. Rows come every ``time_step_s`` (default:
+from ``overlap``); with ``rpm_step`` the rows are averaged in power into rpm bins centred on
+multiples of ``rpm_step`` (the "per rpm" map). Scalings as in
+:mod:`gearwhine.correlate._spectral` (a sine of amplitude A reads A/sqrt(2) with ``"rms"``).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from gearwhine.correlate._spectral import (
+    SCALINGS,
+    bin_rows_by_rpm,
+    check_choice,
+    check_rate,
+    check_rpm,
+    check_signal,
+    enbw_bins,
+    frame_spectra,
+    imshow_extent,
+    readonly,
+    scale_density,
+    window_array,
+)
+from gearwhine.errors import GearwhineInputError
+
+__all__ = ["Waterfall", "rpm_frequency_map"]
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class Waterfall:
+    """rpm–frequency map.
+
+    Parameters
+    ----------
+    freq_hz : ndarray, shape (n_freq,)
+        Frequency axis, Hz (``k * freq_resolution_hz``).
+    rpm : ndarray, shape (n_rows,)
+        Reference speed of each row, rpm.
+    time_s : ndarray, shape (n_rows,)
+        Centre time of each row, s.
+    amplitude : ndarray, shape (n_rows, n_freq)
+        Spectrum in ``scaling``.
+    density : ndarray, shape (n_rows, n_freq)
+        One-sided PSD, unit^2/Hz.
+    freq_resolution_hz : float
+    scaling, window : str
+    enbw : float
+        Window equivalent noise bandwidth, bins.
+    """
+
+    freq_hz: NDArray[np.float64]
+    rpm: NDArray[np.float64]
+    time_s: NDArray[np.float64]
+    amplitude: NDArray[np.float64]
+    density: NDArray[np.float64]
+    freq_resolution_hz: float
+    scaling: str
+    window: str
+    enbw: float
+
+    def __post_init__(self) -> None:
+        for name in ("freq_hz", "rpm", "time_s", "amplitude", "density"):
+            object.__setattr__(self, name, readonly(np.asarray(getattr(self, name), float)))
+        shape = (self.rpm.size, self.freq_hz.size)
+        if self.amplitude.shape != shape or self.density.shape != shape:
+            raise GearwhineInputError(
+                f"Waterfall amplitude/density must have shape {shape}, got "
+                f"{self.amplitude.shape} / {self.density.shape}"
+            )
+        check_choice("scaling", self.scaling, SCALINGS)
+
+    axis_kind = "freq"
+
+    @property
+    def axis(self) -> NDArray[np.float64]:
+        """The spectral axis (Hz)."""
+        return self.freq_hz
+
+    @property
+    def resolution(self) -> float:
+        return self.freq_resolution_hz
+
+    def extent(self) -> tuple[float, float, float, float]:
+        """``extent`` for ``imshow(amplitude, origin="lower", aspect="auto")``: Hz × rpm."""
+        return imshow_extent(self.freq_hz, self.rpm)
+
+    def level_db(self, reference: float = 1.0) -> NDArray[np.float64]:
+        """Amplitude in dB re ``reference`` (20 log10 for rms/peak, 10 log10 for power/psd)."""
+        k = 10.0 if self.scaling in ("power", "psd") else 20.0
+        return k * np.log10(np.maximum(self.amplitude, 1e-300) / reference)
+
+
+def rpm_frequency_map(
+    x: NDArray[np.float64], sample_rate_hz: float, rpm: NDArray[np.float64], *,
+    freq_resolution_hz: float, max_freq_hz: float | None = None, window: str = "hann",
+    overlap: float = 0.5, time_step_s: float | None = None, rpm_step: float | None = None,
+    scaling: str = "rms",
+) -> Waterfall:
+    """rpm–frequency waterfall (STFT), rows per time step or averaged per rpm step.
+
+    Parameters
+    ----------
+    x : ndarray, shape (n_samples,)
+    sample_rate_hz : float
+    rpm : ndarray, shape (n_samples,)
+        Reference speed sampled like ``x``, rpm.
+    freq_resolution_hz : float
+        Bin spacing, honoured exactly: frames of ``round(fs / freq_resolution_hz)`` samples,
+        transformed by the DFT when that gives the spacing exactly, else by a chirp-z
+        transform evaluated at ``k * freq_resolution_hz``.
+    max_freq_hz : float, optional
+        Upper end of the axis (default Nyquist).
+    window : str
+    overlap : float
+        Frame overlap in [0, 1) (ignored when ``time_step_s`` is given).
+    time_step_s : float, optional
+        Hop between frames, s.
+    rpm_step : float, optional
+        Average rows in power into rpm bins.
+    scaling : {"rms", "peak", "power", "psd"}
+
+    Returns
+    -------
+    Waterfall
+    """
+    x = check_signal(x)
+    fs = check_rate(sample_rate_hz)
+    r = check_rpm(rpm, x.size)
+    check_choice("scaling", scaling, SCALINGS)
+    df = float(freq_resolution_hz)
+    if not np.isfinite(df) or df <= 0:
+        raise GearwhineInputError(f"freq_resolution_hz={freq_resolution_hz!r} must be > 0")
+    n = int(round(fs / df))
+    if n < 8:
+        raise GearwhineInputError(f"freq_resolution_hz={df:g} is too coarse for fs={fs:g}")
+    if n > x.size:
+        raise GearwhineInputError(
+            f"freq_resolution_hz={df:g} needs frames of {n} samples; the record has {x.size}"
+        )
+    exact_dft = abs(fs / n - df) <= 1e-9 * df
+    if exact_dft:
+        df = fs / n
+    if time_step_s is not None:
+        if not time_step_s > 0:
+            raise GearwhineInputError(f"time_step_s={time_step_s!r} must be > 0")
+        hop = max(1, int(round(time_step_s * fs)))
+    else:
+        if not 0 <= overlap < 1:
+            raise GearwhineInputError(f"overlap={overlap!r} must be in [0, 1)")
+        hop = max(1, int(round(n * (1 - overlap))))
+    w = window_array(window, n)
+    top = fs / 2 if max_freq_hz is None else min(float(max_freq_hz), fs / 2)
+    if exact_dft:
+        psd, starts = frame_spectra(x, n, hop, w, fs)
+    else:  # the requested resolution exactly, by a chirp-z transform at k * df
+        psd, starts = frame_spectra(x, n, hop, w, fs, resolution=df,
+                                    n_bins=int(np.floor(top / df + 1e-9)) + 1)
+    csum = np.concatenate([[0.0], np.cumsum(r)])
+    rpm_rows = (csum[starts + n] - csum[starts]) / n
+    time_rows = (starts + 0.5 * (n - 1)) / fs
+    freqs = np.arange(psd.shape[1]) * df
+    if max_freq_hz is not None:
+        keep = freqs <= float(max_freq_hz) * (1 + 1e-12)
+        freqs, psd = freqs[keep], psd[:, keep]
+    if rpm_step is not None:
+        centres, psd, _ = bin_rows_by_rpm(rpm_rows, psd, rpm_step)
+        _, tmean, _ = bin_rows_by_rpm(rpm_rows, time_rows[:, None], rpm_step)
+        rpm_rows, time_rows = centres, tmean[:, 0]
+    amp = scale_density(psd, w, fs, scaling)
+    return Waterfall(freq_hz=freqs, rpm=rpm_rows, time_s=time_rows, amplitude=amp, density=psd,
+                     freq_resolution_hz=df, scaling=scaling, window=window, enbw=enbw_bins(w))
