@@ -18,7 +18,7 @@ from gearwhine.errors import MissingExtraError
 __all__ = ["main", "build_parser"]
 
 #: Command modules, in the order their commands appear in ``--help``.
-COMMAND_MODULES = ("io", "simulate", "correlate", "review", "demo")
+COMMAND_MODULES = ("io", "gearset", "modes", "simulate", "correlate", "review", "demo")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -55,6 +55,10 @@ def main(argv: Sequence[str] | None = None) -> int:
             msg = f"{exc.filename}: {exc.strerror or exc}"
         print(f"gearwhine {args.command}: error: {msg}", file=sys.stderr)
         return 2
+    except RuntimeError as exc:
+        # A computation that failed (a solver that did not converge): one line, exit 1.
+        print(f"gearwhine {args.command}: failed: {exc}", file=sys.stderr)
+        return 1
     except KeyboardInterrupt:
         print("gearwhine: interrupted", file=sys.stderr)
         return 130

@@ -1,16 +1,77 @@
-"""``gearwhine demo``: placeholder until the main-job issue lands."""
+"""``gearwhine demo [--out DIR]``: the main job on the embedded defaults.
+
+Simulates the bundled gear set over the run-up, imports the virtual-bench campaign (synthetic)
+into a store, tracks orders and sidebands, scores the simulation against the bench and writes
+``DIR/report.html``, ``DIR/scores.csv``, the PNG figures and ``DIR/review.rrd``. Progress on
+stderr. See ``docs/review.md``.
+"""
 
 from __future__ import annotations
 
 import sys
 
+__all__ = ["register"]
+
 
 def register(sub) -> None:
-    p = sub.add_parser("demo", help="the main job on the embedded defaults (not built yet)")
-    p.add_argument("--out", default="gearwhine-demo", help="output folder")
+    p = sub.add_parser(
+        "demo", help="the main job: simulate, import the virtual bench, compare, report",
+        description=__doc__.split("\n\n")[0],
+    )
+    p.add_argument("--out", default="gearwhine-demo", help="output folder (default "
+                   "gearwhine-demo)")
+    p.add_argument("--speeds-rpm", default=None, metavar="START:STOP:STEP",
+                   help="simulated input speeds (default 300:3000:25)")
+    p.add_argument("--runs", default=None, help="comma-separated runs of the campaign to "
+                   "compare (default: all)")
+    p.add_argument("--quick", action="store_true",
+                   help="reduced configuration: the headline run only, speeds 400:3000:100")
+    p.add_argument("--campaign", default=None, metavar="DIR",
+                   help="campaign folder (default: campaigns/neufond2019-virtual-bench of the "
+                   "source checkout)")
+    p.add_argument("--model", choices=("full", "lumped"), default="full",
+                   help="modal model (default full: gear set + FE housing)")
+    p.add_argument("--window-width", type=float, default=2.0,
+                   help="planet-pass Hann window width in T_c/N (default 2: windows summing to "
+                   "one; 1 = eq. 31-32 literally)")
+    p.add_argument("--modal", default=None, metavar="MODES.h5",
+                   help="use this modal basis (gearwhine modes --out, or an FE export in the "
+                   "gearwhine.io.modal_h5 schema) instead of building one")
+    p.add_argument("--per-torque-modal", action="store_true",
+                   help="one modal basis per torque (slower; default: one, reused)")
     p.set_defaults(func=_run)
 
 
 def _run(args) -> int:
-    print("gearwhine demo: not built yet (see the main-job issue)", file=sys.stderr)
+    import time
+
+    from gearwhine.commands._progress import Progress
+    from gearwhine.review.demo import run_demo
+    from gearwhine.simulate.runup import parse_speeds_rpm
+
+    t0 = time.perf_counter()
+    speeds = None
+    if args.speeds_rpm:
+        speeds = parse_speeds_rpm(args.speeds_rpm)
+    elif args.quick:
+        speeds = parse_speeds_rpm("400:3000:100")
+    runs = [r.strip() for r in args.runs.split(",") if r.strip()] if args.runs else None
+    if args.quick and runs is None:
+        runs = ["runup-100Nm"]
+
+    def log(msg: str) -> None:
+        print(msg, file=sys.stderr, flush=True)
+
+    res = run_demo(args.out, campaign_dir=args.campaign, runs=runs, speeds_rpm=speeds,
+                   model=args.model, per_torque_modal=args.per_torque_modal,
+                   window_width=args.window_width, modal_path=args.modal, log=log,
+                   progress_factory=lambda label: Progress(label))
+    wall = time.perf_counter() - t0
+    log(f"demo: wrote {res.report}, {res.scores_csv}, {res.rrd} and {len(res.figures)} "
+        f"figures in {wall:.0f} s")
+    h = res.headline
+    log(f"demo: headline {h['run']} / {h['sensor']}: waterfall correlation "
+        f"{h['waterfall_correlation']:.3f}, mean level error {h['waterfall_mean_db_error']:+.1f}"
+        f" dB (rms {h['waterfall_rms_db_error']:.1f} dB)")
+    log(f"demo: open the timeline with: rerun {res.rrd}")
     return 0

@@ -1,0 +1,126 @@
+"""``gearwhine review``: a recording (and a simulation) to a verified .rrd; bad input exits 2."""
+
+from __future__ import annotations
+
+import os
+import shutil
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from gearwhine.cli import main
+from gearwhine.io import write_recording
+
+
+def _entities(path):
+    import rerun.chunk as rc
+
+    return {ln.split()[0] for ln in rc.RrdReader(path).store().summary().splitlines()}
+
+
+@pytest.fixture(scope="module")
+def rec_path(tmp_path_factory, runup_factory):
+    p = tmp_path_factory.mktemp("review") / "runup.h5"
+    write_recording(p, runup_factory(duration_s=6.0))
+    return p
+
+
+@pytest.fixture(scope="module")
+def sim_path(rec_path):
+    # a simulation file holding the recording's own harmonics as line spectra, 3 dB higher
+    from gearwhine.io.simulation_h5 import Simulation, write_simulation
+    from gearwhine.simulate.modulation import lines_to_grid
+
+    speeds = np.arange(700.0, 2951.0, 25.0)
+    fm = 21.6 * speeds / 60.0
+    grid = np.arange(0.0, 4000.0, 2.5)
+    amp = np.tile(np.array([1.0, 0.5]) / np.sqrt(2) * 10 ** (3 / 20), (speeds.size, 1))
+    wf = lines_to_grid(np.stack([fm, 2 * fm], axis=1), amp, grid)
+    s = speeds.size
+    sim = Simulation(speed_rpm=speeds, mesh_frequency_hz=fm, carrier_frequency_hz=fm / 108,
+                     freq_hz=grid, waterfall={"acc_000deg": wf, "acc_100deg": wf},
+                     lw_db=np.full(s, 60.0), harmonic=np.arange(3),
+                     lw_harmonic_db=np.full((s, 3), 55.0),
+                     dte_harmonics=np.zeros((s, 6, 3), complex), converged=np.ones(s, bool),
+                     stable=np.ones(s, bool), n_iter=np.ones(s, int), gearset_name="neufond2019")
+    p = rec_path.parent / "sim.h5"
+    write_simulation(p, sim)
+    return p
+
+
+def test_review_recording_only_writes_a_verified_rrd(rec_path, tmp_path):
+    out = tmp_path / "review.rrd"
+    # RERUN_STRICT=1 in a fresh interpreter: any misuse of the logging API is an error
+    env = dict(os.environ, RERUN_STRICT="1")
+    res = subprocess.run([sys.executable, "-m", "gearwhine.cli", "review", str(rec_path),
+                          "--rrd", str(out), "--max-freq-hz", "4000"],
+                         capture_output=True, text=True, env=env, timeout=300)
+    assert res.returncode == 0, res.stderr
+    assert "rerun " in res.stderr
+    ents = _entities(out)
+    assert {"/rpm", "/spectrum/measured", "/waterfall/measured", "/info",
+            "/accel/acc_000deg/upper", "/accel/acc_100deg/lower"} <= ents
+    assert "/spectrum/simulated" not in ents
+    cli = shutil.which("rerun")
+    if cli:
+        v = subprocess.run([cli, "rrd", "verify", str(out)], capture_output=True, text=True,
+                           timeout=120)
+        assert v.returncode == 0, v.stderr
+
+
+def test_review_with_simulation_logs_both_sides_and_scores(rec_path, sim_path, tmp_path):
+    out = tmp_path / "cmp.rrd"
+    assert main(["review", str(rec_path), "--sim", str(sim_path), "--rrd", str(out),
+                 "--max-freq-hz", "4000", "--channel", "acc_100deg"]) == 0
+    ents = _entities(out)
+    assert {"/spectrum/simulated", "/waterfall/difference", "/scores/order_cuts",
+            "/scores/waterfall"} <= ents
+    assert any(e.startswith("/orders/") and e.endswith("/simulated") for e in ents)
+    # the scores document says the simulation is ~3 dB above the recording for H1
+    import rerun.chunk as rc
+
+    store = rc.RrdReader(out).store()
+    texts = []
+    for chunk in store.stream().to_chunks():
+        batch = chunk.to_record_batch()
+        for i, name in enumerate(batch.schema.names):
+            if name.endswith("TextDocument:text"):
+                texts += [v for row in batch.column(i).to_pylist() for v in (row or [])]
+    table = next(t for t in texts if t.startswith("### order_cuts"))
+    row = next(ln for ln in table.splitlines() if "H1 (21.6)" in ln)
+    header = next(ln for ln in table.splitlines() if ln.startswith("|"))
+    cols = [c.strip() for c in header.strip("|").split("|")]
+    vals = [c.strip() for c in row.strip("|").split("|")]
+    mean_err = float(vals[cols.index("mean_db_error")])
+    # +3 dB by construction; the STFT reads the recording within 0.3 dB (test_comparison)
+    assert abs(mean_err - 3.0) < 0.3
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["review", "{missing}", "--rrd", "{out}"], "No such file"),
+    (["review", "{rec}", "--rrd", "{tmp}/x.png"], "must end in .rrd"),
+    (["review", "{rec}", "--rrd", "{out}", "--channel", "nope"], "'nope'"),
+    (["review", "{rec}", "--rrd", "{out}", "--tacho", "acc_000deg", "--ppr", "1"], "tacho"),
+    (["review", "{rec}", "--sim", "{tmp}/none.h5", "--rrd", "{out}"], "no such simulation"),
+    (["review", "{rec}", "--sim", "{rec}", "--rrd", "{out}"], "not a gearwhine simulation"),
+])
+def test_review_bad_input_one_line_exit_2(argv, message, rec_path, tmp_path, capsys):
+    fill = {"missing": str(tmp_path / "missing.h5"), "out": str(tmp_path / "o.rrd"),
+            "rec": str(rec_path), "tmp": str(tmp_path)}
+    rc = main([a.format(**fill) for a in argv])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert rc == 2
+    assert err[-1].startswith("gearwhine review: error:") and message in err[-1]
+
+
+def test_review_spawn_without_viewer_is_a_clear_error(rec_path, tmp_path, capsys, monkeypatch):
+    import shutil as _shutil
+
+    monkeypatch.setattr(_shutil, "which", lambda name: None)
+    out = tmp_path / "s.rrd"
+    assert main(["review", str(rec_path), "--rrd", str(out), "--spawn",
+                 "--max-freq-hz", "4000"]) == 2
+    assert out.is_file()  # the file is written first; only the viewer is missing
+    assert "rerun viewer is not on PATH" in capsys.readouterr().err.splitlines()[-1]

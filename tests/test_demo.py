@@ -1,0 +1,80 @@
+"""``gearwhine demo --quick``: the main job end to end on a reduced configuration.
+
+The reduced configuration keeps every stage (campaign import, excitation, full modal basis,
+spectral run-up, modulation, sound power, analysis of the virtual-bench run, scores, report,
+Rerun file) and cuts the sweep to 27 speeds and one run. Most of its ~45 s is the FE modal
+basis (H3), hence the ``slow`` marker.
+"""
+
+from __future__ import annotations
+
+import base64
+import re
+import shutil
+import subprocess
+
+import pandas as pd
+import pytest
+
+from gearwhine.cli import main
+
+
+@pytest.mark.slow
+def test_demo_quick_end_to_end(tmp_path, capsys):
+    out = tmp_path / "demo"
+    assert main(["demo", "--out", str(out), "--quick"]) == 0
+    err = capsys.readouterr().err
+    assert "demo: headline runup-100Nm" in err and f"rerun {out / 'review.rrd'}" in err
+
+    # the report: offline, with the overlay figure and the score tables
+    html = (out / "report.html").read_text(encoding="utf-8")
+    imgs = re.findall(r'<img alt="([^"]*)" src="data:image/png;base64,([A-Za-z0-9+/=]+)"', html)
+    assert any(alt.startswith("Waterfalls of runup-100Nm") for alt, _ in imgs)
+    assert all(base64.b64decode(b).startswith(b"\x89PNG") for _, b in imgs)
+    assert "Synthetic data." in html and "summary (per run and sensor)" in html
+    assert not re.search(r'(src|href)="(https?:)?//', html)
+
+    # the figures as PNG files
+    for name in ("order_cuts.png", "sidebands.png", "campbell.png", "acoustic_power.png",
+                 "waterfall_runup-100Nm_acc_000deg.png"):
+        assert (out / name).read_bytes().startswith(b"\x89PNG"), name
+
+    # scores.csv: every sensor of the run, the four tables, finite headline values
+    scores = pd.read_csv(out / "scores.csv")
+    assert set(scores["sensor"]) == {"acc_000deg", "acc_100deg"}
+    assert {"order_cuts", "waterfall", "sideband_summary"} <= set(scores["table"])
+    corr = scores[(scores["table"] == "waterfall") & (scores["metric"] == "correlation")]
+    assert corr["value"].between(-1, 1).all() and len(corr) == 2
+
+    # the simulation file reads back, the Rerun file verifies
+    from gearwhine.io.simulation_h5 import read_simulation
+
+    sim = read_simulation(out / "sim_100Nm.h5")
+    assert set(sim.waterfall) == {"acc_000deg", "acc_100deg"} and sim.speed_rpm.size == 27
+    import rerun.chunk as rc
+
+    summary = rc.RrdReader(out / "review.rrd").store().summary()
+    assert "/spectrum/simulated" in summary and "/scores/summary" in summary
+    cli = shutil.which("rerun")
+    if cli:
+        v = subprocess.run([cli, "rrd", "verify", str(out / "review.rrd")], capture_output=True,
+                           text=True, timeout=120)
+        assert v.returncode == 0, v.stderr
+
+
+def test_demo_bad_input_exits_2(tmp_path, capsys):
+    assert main(["demo", "--out", str(tmp_path), "--campaign", str(tmp_path / "nope")]) == 2
+    assert "campaign" in capsys.readouterr().err.splitlines()[-1]
+    assert main(["demo", "--out", str(tmp_path), "--speeds-rpm", "3000:100:10"]) == 2
+    assert "--speeds-rpm" in capsys.readouterr().err.splitlines()[-1]
+    assert main(["demo", "--out", str(tmp_path), "--runs", "runup-999Nm"]) == 2
+    assert "runup-999Nm" in capsys.readouterr().err.splitlines()[-1]
+    assert main(["demo", "--out", str(tmp_path), "--modal", str(tmp_path / "m.h5")]) == 2
+    assert "m.h5: no such file" in capsys.readouterr().err.splitlines()[-1]
+
+
+def test_find_campaign_points_at_the_source_tree():
+    from gearwhine.review.demo import CAMPAIGN_NAME, find_campaign
+
+    folder = find_campaign()
+    assert folder.name == CAMPAIGN_NAME and (folder / "campaign.toml").is_file()
