@@ -26,7 +26,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from gearwhine.errors import GearwhineInputError
-from gearwhine.io.recording import QUANTITIES, Channel, Recording, Sensor
+from gearwhine.io.recording import QUANTITIES, Channel, Recording, Sensor, check_channel_set
 
 __all__ = [
     "RAW_DTYPES",
@@ -222,21 +222,8 @@ class RawRecording:
 
     def __post_init__(self) -> None:
         where = f"{self.source}: " if self.source else ""
-        fs = float(self.sample_rate_hz)
-        if not math.isfinite(fs) or fs <= 0:
-            raise GearwhineInputError(f"{where}sample_rate_hz={self.sample_rate_hz!r} must be > 0")
+        fs, chans = check_channel_set(self.sample_rate_hz, self.channels, where)
         object.__setattr__(self, "sample_rate_hz", fs)
-        chans = tuple(self.channels)
-        if not chans:
-            raise GearwhineInputError(f"{where}no channels")
-        names = [c.name for c in chans]
-        dup = sorted({n for n in names if names.count(n) > 1})
-        if dup:
-            raise GearwhineInputError(f"{where}duplicate channel names {dup}")
-        lengths = {c.n_samples for c in chans}
-        if len(lengths) != 1:
-            detail = ", ".join(f"{c.name}={c.n_samples}" for c in chans)
-            raise GearwhineInputError(f"{where}channels differ in length ({detail})")
         object.__setattr__(self, "channels", chans)
         object.__setattr__(self, "metadata", MappingProxyType(dict(self.metadata)))
 

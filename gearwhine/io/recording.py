@@ -26,7 +26,7 @@ from numpy.typing import NDArray
 
 from gearwhine.errors import GearwhineInputError
 
-__all__ = ["QUANTITIES", "Quantity", "Sensor", "Channel", "Recording"]
+__all__ = ["QUANTITIES", "Quantity", "Sensor", "Channel", "Recording", "check_channel_set"]
 
 Quantity = Literal[
     "acceleration", "velocity", "displacement", "tacho", "rpm", "torque",
@@ -146,6 +146,36 @@ class Channel:
         return int(self.data.shape[0])
 
 
+def check_channel_set(sample_rate_hz: float, channels, where: str = "") -> tuple[float, tuple]:
+    """Validate a rate and a set of channels; returns ``(rate as float, channels as tuple)``.
+
+    Shared by :class:`Recording` and the readers' raw records: the rate must be finite and > 0,
+    there must be at least one channel, names unique, all channels of one length. ``where`` is
+    a message prefix naming the source (``"file.wav: "``). Channels need ``name`` and
+    ``n_samples``.
+    """
+    fs = float(sample_rate_hz)
+    if not math.isfinite(fs) or fs <= 0:
+        raise GearwhineInputError(
+            f"{where}sample_rate_hz={sample_rate_hz!r} must be finite and > 0"
+        )
+    chans = tuple(channels)
+    if not chans:
+        raise GearwhineInputError(f"{where}a recording needs at least one channel")
+    names = [c.name for c in chans]
+    dup = sorted({n for n in names if names.count(n) > 1})
+    if dup:
+        raise GearwhineInputError(f"{where}duplicate channel names {dup}")
+    lengths = {c.n_samples for c in chans}
+    if len(lengths) != 1:
+        detail = ", ".join(f"{c.name}={c.n_samples}" for c in chans)
+        raise GearwhineInputError(
+            f"{where}channels differ in length ({detail}); "
+            "a Recording holds channels at one rate and length"
+        )
+    return fs, chans
+
+
 @dataclass(frozen=True, slots=True, kw_only=True)
 class Recording:
     """Channels sampled at one rate.
@@ -180,26 +210,8 @@ class Recording:
     metadata: Mapping[str, Any] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
-        fs = float(self.sample_rate_hz)
-        if not math.isfinite(fs) or fs <= 0:
-            raise GearwhineInputError(
-                f"{self._where()}sample_rate_hz={self.sample_rate_hz!r} must be finite and > 0"
-            )
+        fs, chans = check_channel_set(self.sample_rate_hz, self.channels, self._where())
         object.__setattr__(self, "sample_rate_hz", fs)
-        chans = tuple(self.channels)
-        if not chans:
-            raise GearwhineInputError(f"{self._where()}a recording needs at least one channel")
-        names = [c.name for c in chans]
-        dup = sorted({n for n in names if names.count(n) > 1})
-        if dup:
-            raise GearwhineInputError(f"{self._where()}duplicate channel names {dup}")
-        lengths = {c.n_samples for c in chans}
-        if len(lengths) != 1:
-            detail = ", ".join(f"{c.name}={c.n_samples}" for c in chans)
-            raise GearwhineInputError(
-                f"{self._where()}channels differ in length ({detail}); "
-                "a Recording holds channels at one rate and length"
-            )
         object.__setattr__(self, "channels", chans)
         object.__setattr__(self, "metadata", _frozen_mapping(self.metadata))
 
