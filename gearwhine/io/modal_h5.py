@@ -317,7 +317,14 @@ def _import_read_op2() -> Any:
     try:
         version = importlib.metadata.version("pyNastran")
     except importlib.metadata.PackageNotFoundError:
-        raise MissingExtraError("pyNastran", "nastran", "reading Nastran OP2 files") from None
+        # No `nastran` extra is offered: the pyNastran releases either need numpy < 2 (1.4) or
+        # do not import with it (1.3), so say what works instead of naming an extra.
+        raise _IncompatibleExtraError(
+            "pyNastran", "nastran",
+            "reading Nastran OP2 files needs pyNastran, which is not installed; pyNastran 1.4 "
+            "requires numpy < 2 (and 1.3 does not import with numpy 2), so install it in an "
+            "environment with numpy < 2, or export the modes from the FE package to gearwhine's "
+            ".h5/.npz schema (dof_names + dof_shapes, docs/modal.md)") from None
     try:
         from pyNastran.op2.op2 import read_op2
     except ImportError as exc:
@@ -370,7 +377,7 @@ def read_nastran_op2(
     Raises
     ------
     MissingExtraError
-        pyNastran is not installed (``pip install 'gearwhine[nastran]'``), or is installed but
+        pyNastran is not installed (it needs numpy < 2; no extra installs it), or is installed but
         does not import with this numpy (pyNastran <= 1.4 needs numpy < 2; the message says
         so and names both versions).
     GearwhineInputError
