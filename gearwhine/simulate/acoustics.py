@@ -34,6 +34,7 @@ from typing import Literal
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from gearwhine._arrays import readonly_copy as _ro
 from gearwhine.errors import GearwhineInputError
 
 __all__ = [
@@ -52,12 +53,6 @@ C_AIR_M_S = 343.0
 W_REF_W = 1e-12
 
 RadiationModel = Literal["power", "unity"]
-
-
-def _ro(a):
-    a = np.array(a, copy=True)
-    a.setflags(write=False)
-    return a
 
 
 def critical_frequency_hz(

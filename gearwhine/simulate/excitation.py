@@ -27,6 +27,7 @@ from typing import Literal
 import numpy as np
 from numpy.typing import NDArray
 
+from gearwhine._arrays import readonly_copy as _ro
 from gearwhine.errors import GearwhineInputError
 from gearwhine.simulate.contact import (
     ContactModel,
@@ -86,12 +87,6 @@ def harmonics_of(x: NDArray, n_harmonics: int = 10, quantity: str = "") -> Harmo
         order=np.arange(1, h + 1), complex_amplitude=c, amplitude=np.abs(c),
         phase_rad=np.angle(c), mean=spec[..., 0].real, quantity=quantity,
     )
-
-
-def _ro(a) -> NDArray:
-    arr = np.array(a)
-    arr.setflags(write=False)
-    return arr
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)

@@ -62,6 +62,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from gearwhine._arrays import readonly_copy as _ro
 from gearwhine.errors import GearwhineInputError
 
 __all__ = [
@@ -73,12 +74,6 @@ __all__ = [
     "window_signals",
     "lines_to_grid",
 ]
-
-
-def _ro(a):
-    a = np.array(a, copy=True)
-    a.setflags(write=False)
-    return a
 
 
 def _check_geometry(n_planets, planet_angles_rad, width):

@@ -21,6 +21,7 @@ from typing import Any, Literal
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from gearwhine._arrays import readonly_copy as _ro
 from gearwhine.errors import GearwhineInputError
 from gearwhine.simulate.acoustics import SoundPower, sound_power_from_modes
 from gearwhine.simulate.modulation import ModulatedSpectrum, modulated_spectrum
@@ -54,12 +55,6 @@ ROUNDOFF_LEVEL = 1e-9
 
 class HousingRoundoffWarning(UserWarning):
     """The housing response (accelerometer, radiating surface) is at rounding level."""
-
-
-def _ro(a):
-    a = np.array(a, copy=True)
-    a.setflags(write=False)
-    return a
 
 
 def carrier_frequency_hz(speed_rpm: ArrayLike, zs: int, zr: int) -> NDArray[np.float64]:

@@ -61,6 +61,7 @@ from numpy.typing import ArrayLike, NDArray
 from scipy import fft as sfft
 from scipy import linalg as sla
 
+from gearwhine._arrays import readonly_copy as _readonly
 from gearwhine.errors import GearwhineInputError
 
 __all__ = [
@@ -81,12 +82,6 @@ Stability = Literal["hill", "floquet", "none"]
 #: parametric resonance up to 2 * this are seen; higher orders are far thinner than any
 #: realistic damping allows).
 HILL_HARMONICS = 8
-
-
-def _readonly(a: NDArray) -> NDArray:
-    a = np.array(a, copy=True)
-    a.setflags(write=False)
-    return a
 
 
 # --------------------------------------------------------------------------------------------

@@ -39,6 +39,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.integrate import solve_ivp
 
+from gearwhine._arrays import readonly_copy as _ro
 from gearwhine.errors import GearwhineInputError
 from gearwhine.simulate.spectral import _check_inputs, evaluate_harmonics, harmonic_spectrum
 
@@ -52,12 +53,6 @@ __all__ = [
 ]
 
 Interpolation = Literal["trig", "linear"]
-
-
-def _ro(a):
-    a = np.array(a, copy=True)
-    a.setflags(write=False)
-    return a
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
