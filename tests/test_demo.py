@@ -63,6 +63,38 @@ def test_demo_quick_end_to_end(tmp_path, capsys):
     assert (sb.loc[kept, "value"] == 1.0).all() and (sb.loc[~kept, "value"] == 0.0).all()
     html_text = (out / "report.html").read_text(encoding="utf-8")
     assert "fixed-frame transfer (--modulation transfer)" in html_text
+    assert "predate" not in html_text  # the bench has the simulation's physics (BENCH_NOTE)
+
+    # simulation and virtual bench agree, within what the bench's as-built differences make.
+    # The bench computes the same physics independently (time integration, moving loads
+    # through the housing modes); what differs is its structure (modes 1-2 % lower, damping
+    # x1.25: a resonance crossing 1.9 dB lower and 1-2 % earlier in speed), its pin-position
+    # errors (load sharing 0.32 / 0.41 / 0.27), run-out, speed ripple and noise. Measured
+    # (2026-12-16): order cuts H1-H4 -0.5 to -3.7 dB, correlation 0.91-1.00. A bench with
+    # another housing path (its former planet-to-sensor weights) scored -22 to -35 dB with
+    # negative correlations: 6 dB and 0.8 tell the two apart with margin
+    oc = scores[scores["table"] == "order_cuts"].pivot_table(
+        index=["sensor", "item"], columns="metric", values="value")
+    assert len(oc) == 2 * 4
+    assert (oc["mean_db_error"].abs() < 6.0).all(), oc["mean_db_error"]
+    assert (oc["correlation"] > 0.8).all(), oc["correlation"]
+    # the planet-pass lines the kinematics keep (n = 0, +-3, +-6 around H1 and H2) on both
+    # sides: within 4 dB (measured -0.8 to -1.8 dB: the as-built damping and unequal load
+    # sharing) and with the same speed dependence (measured correlations 0.97-1.00)
+    sbt = scores[scores["table"] == "sidebands"].pivot_table(
+        index=["sensor", "item"], columns="metric", values="value")
+    kept_sb = sbt[sbt["theory_factor"] == 1.0]
+    assert len(kept_sb) == 2 * 2 * 5
+    assert (kept_sb["mean_db_error"].abs() < 4.0).all(), kept_sb["mean_db_error"]
+    assert (kept_sb["correlation"] > 0.9).all(), kept_sb["correlation"]
+    # on the bench the kinematics put the strongest lines of H1's family at n = 0, +-3, +-6
+    # (carrier orders 102, 105, 108, 111, 114); its sub-micron pin errors add the others
+    # below them (measured: 9.4 dB below the weakest kept line)
+    for sensor in ("acc_000deg", "acc_100deg"):
+        h1 = sbt.loc[sensor]
+        h1 = h1[h1["harmonic"] == 1.0]
+        top5 = h1["meas_mean_db"].nlargest(5).index.astype(float).astype(int)
+        assert sorted(top5) == [102, 105, 108, 111, 114], (sensor, list(top5))
 
     # the simulation file reads back, the Rerun file verifies
     from gearwhine.io.simulation_h5 import read_simulation

@@ -16,10 +16,20 @@ solver* the simulation chain uses:
   the integral of the speed; the modes above the basis enter through their static mesh
   compliance (residual flexibility, the same physics as the simulation's ``run_up``);
 * the speed ramp is non-linear (an S-shaped ramp with a speed-control ripple);
-* the planets move past the sensors in time: each planet's housing acceleration (the housing
-  point in front of it, eq. 30's A_n) reaches a sensor through a smooth weight of the angular
-  distance between the planet and the sensor at every instant, not through eq. 31-32's
-  Hanning/Heaviside gates;
+* the planets move past the sensors in time, as moving loads on the fixed housing: at every
+  integration step each planet's two mesh inputs (the equivalent mesh excitation of eq. 25,
+  the same input the modes above see) act at the planet's instantaneous ring angle
+  theta_n(t) = psi_n + theta_c(t), and each sensor (angle, axial position and direction read
+  from campaign.toml, the same sensors the simulation reads) answers through the housing's
+  modes: one oscillator per mode and sensor, driven sample by sample by the mode's
+  participation at the moving load point times its shape at the sensor, plus the static
+  residual of the modes above the basis (second time derivative by finite differences). The
+  participations round the housing come from the basis' transfer rings (outer-surface nodes
+  at the sensor's axial level and direction) and are interpolated at the planets' angles by
+  periodic cubic splines. No window, no angular Fourier series, no line-by-line frequency
+  evaluation: every line is answered at its own fixed-frame frequency because the housing
+  oscillators run in fixed time (the brute-force moving-load reference of
+  ``tests/simulate/test_transfer.py``, here on the FE housing, along a speed ramp);
 * the as-built set has per-planet manufacturing errors: tangential pin-position errors (through
   the multi-mesh contact: unequal load sharing, eq. 9-18) and planet run-out (a once-per-planet-
   revolution transmission error added to each planet's two meshes in time), which the paper
@@ -54,7 +64,13 @@ __all__ = [
     "discretise_modes",
     "integrate_modal",
     "residual_mesh_compliance",
-    "planet_sensor_weights",
+    "oscillator_filters",
+    "second_derivative",
+    "periodic_spline",
+    "sensor_influence_rings",
+    "moving_load_acceleration",
+    "foh_equalise",
+    "campaign_sensors",
     "tacho_waveform",
 ]
 
@@ -285,24 +301,252 @@ def integrate_modal(
 
 
 # --------------------------------------------------------------------------------------------
-# planets passing the sensors; tacho
+# planets passing the sensors: moving loads on the fixed housing
 # --------------------------------------------------------------------------------------------
-def planet_sensor_weights(
-    carrier_angle_rad: NDArray[np.float64], planet_angles_rad: NDArray[np.float64],
-    sensor_angle_rad: float, *, sharpness: float = 3.0, floor: float = 0.05,
-) -> NDArray[np.float64]:
-    """Transfer weight from each planet's housing point to a fixed sensor, (N, n_t).
+def oscillator_filters(omega_rad_s: NDArray[np.float64], zeta: NDArray[np.float64],
+                       dt_s: float) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """IIR filters (b, a), (n_modes, 3) each: modal input u -> modal acceleration q''.
 
-    ``w = floor + (1 - floor) ((1 + cos d) / 2)^sharpness`` with d the angle between the planet
-    (``planet_angle + carrier_angle``) and the sensor: 1 when the planet is under the sensor,
-    smooth in time, never exactly zero (the housing also carries vibration round its
-    circumference). With sharpness 3, a planet 60 deg away weighs 0.44 and one 120 deg away
-    0.06: a smooth alternative to the Hanning window of eq. 31 (whose width is one planet
-    spacing), chosen on purpose so the bench does not share the simulation's modulation model.
+    The exact first-order-hold step of :func:`discretise_modes`,
+    ``x_{n+1} = Phi x_n + M0 u_n + M1 (u_{n+1} - u_n)`` (x = (q, q')), with the output
+    ``q''_n = u_n - 2 zeta omega q'_n - omega^2 q_n`` (the equation of motion, no numerical
+    differentiation), written as a state-space system in xi_n = x_n - M1 u_n
+    (``xi_{n+1} = Phi xi_n + (Phi M1 + M0 - M1) u_n``) and converted to a transfer function,
+    so that ``scipy.signal.lfilter`` runs the recursion. Rigid-body modes (omega = 0) get
+    b = 0.
     """
-    d = (np.asarray(planet_angles_rad)[:, None] + np.asarray(carrier_angle_rad)[None, :]
-         - sensor_angle_rad)
-    return floor + (1.0 - floor) * ((1.0 + np.cos(d)) / 2.0) ** sharpness
+    d = discretise_modes(omega_rad_s, zeta, dt_s)
+    w = np.asarray(omega_rad_s, dtype=np.float64)
+    z = np.asarray(zeta, dtype=np.float64)
+    b_all = np.zeros((w.size, 3))
+    a_all = np.zeros((w.size, 3))
+    for m in range(w.size):
+        phi = np.array([[d["p11"][m], d["p12"][m]], [d["p21"][m], d["p22"][m]]])
+        g1 = np.array([d["mq1"][m], d["mv1"][m]])
+        g0 = np.array([d["mq0"][m], d["mv0"][m]]) - g1
+        c = np.array([-(w[m] ** 2), -2.0 * z[m] * w[m]])
+        num, den = signal.ss2tf(phi, (phi @ g1 + g0)[:, None], c[None, :],
+                                np.array([[c @ g1 + 1.0]]))
+        a_all[m] = den
+        b_all[m] = num[0] if w[m] > 0 else 0.0
+    return b_all, a_all
+
+
+def second_derivative(x: NDArray[np.float64], dt_s: float) -> NDArray[np.float64]:
+    """d^2x/dt^2 along the last axis: 8th-order central differences (9 points).
+
+    Relative error of the stencil on a sine: 6e-6 at 10 kHz, 4e-5 at 12.8 kHz for
+    dt = 1/102400 s (the bench's integration step); second-order one-sided at the 4 end
+    samples of each side (the start is discarded with the settling interval).
+    """
+    x = np.asarray(x, dtype=np.float64)
+    c = np.array([-1 / 560, 8 / 315, -1 / 5, 8 / 5, -205 / 72, 8 / 5, -1 / 5, 8 / 315,
+                  -1 / 560])
+    out = np.empty_like(x)
+    n = x.shape[-1]
+    if n < 9:
+        raise ValueError(f"second_derivative needs >= 9 samples, got {n}")
+    inner = sum(c[i] * x[..., i : n - 8 + i] for i in range(9))
+    out[..., 4 : n - 4] = inner
+    for i in (*range(4), *range(n - 4, n)):
+        j = min(max(i, 1), n - 2)
+        out[..., i] = x[..., j - 1] - 2.0 * x[..., j] + x[..., j + 1]
+    return out / dt_s**2
+
+
+def periodic_spline(angles_rad: NDArray[np.float64], values: NDArray[np.float64]):
+    """Periodic cubic spline through samples round a circle (angles along axis 0).
+
+    Returns a callable ``f(theta)`` -> values at any angles (rad, any range), shape
+    ``theta.shape + values.shape[1:]``.
+    """
+    from scipy.interpolate import CubicSpline
+
+    th = np.mod(np.asarray(angles_rad, dtype=np.float64), 2 * np.pi)
+    order = np.argsort(th)
+    th = th[order]
+    v = np.asarray(values, dtype=np.float64)[order]
+    if np.any(np.diff(th) <= 0):
+        raise ValueError("periodic_spline: the angles must be distinct (mod 2 pi)")
+    spl = CubicSpline(np.r_[th, th[0] + 2 * np.pi], np.concatenate([v, v[:1]]),
+                      bc_type="periodic", axis=0)
+    start = th[0]
+
+    def f(theta):
+        return spl(start + np.mod(np.asarray(theta, dtype=np.float64) - start, 2 * np.pi))
+
+    return f
+
+
+def sensor_influence_rings(basis, sensor, keep: NDArray[np.bool_], *,
+                           residual_factor: float = 1.0) -> dict:
+    """How a planet's mesh inputs at any ring angle reach one sensor, from the modal basis.
+
+    The coupled basis is computed in the carrier frame with the planets at ``psi_n``; its
+    transfer rings hold the mode shapes phi_k at every outer-surface node of the sensor's
+    axial level, in the sensor's local direction (``metadata["transfer_rings"]``). On the
+    axisymmetric housing (``support = "flange"``) a load of planet 0's mesh j0 reaches the
+    ring node at carrier angle phi exactly as the same load, turned to the ring angle
+    ``theta = psi_0 + theta_s - phi``, reaches the sensor at theta_s. So mode k's influence of
+    a mesh input at ring angle theta on the sensor is ``phi_k(psi_0 + theta_s - theta) r_j0k``
+    (shape at the sensor times participation at the load point), sampled at the ring nodes'
+    thetas. The modes above the basis add the static residual
+    ``o^T K^+ R_j0 - sum_k phi_k r_j0k / omega_k^2`` (all flexible design modes), scaled by
+    ``1 / residual_factor^2`` for the as-built structure.
+
+    Parameters
+    ----------
+    basis : ModalBasis
+        Built with the sensor (``build_modal_basis(..., sensors=[...])``).
+    sensor : (name, angle_deg, axial_position_m or None, direction)
+    keep : (n_modes,) bool
+        The modes the bench integrates (rigid-body modes dropped).
+
+    Returns
+    -------
+    dict
+        ``theta`` (M,) load ring angles (rad, fixed frame), ``dyn`` {"sun_mesh",
+        "ring_mesh": (M, n_keep)} (1/kg), ``res`` {path: (M,)} (m/N).
+    """
+    from gearwhine.simulate.modal import TRANSFER_PREFIX, _local_direction
+
+    name, ang_deg, z, direction = sensor
+    meta = dict(basis.metadata)
+    if meta.get("housing_support") not in (None, "flange"):
+        raise ValueError(f"the virtual bench's moving loads need the axisymmetric housing "
+                         f"(support = 'flange'), the basis has {meta.get('housing_support')!r}")
+    rings = list(meta.get("transfer_rings", []) or [])
+    if not rings:
+        raise ValueError("the modal basis has no transfer rings: build it with "
+                         "gearwhine.simulate.modal.build_modal_basis(..., sensors=[...])")
+    zz = float(rings[0]["axial_position_m"]) if z is None else float(z)
+    local = _local_direction(direction or "radial", np.deg2rad(ang_deg))
+    idx = [i for i, rg in enumerate(rings)
+           if abs(float(rg["axial_position_m"]) - zz) < 1e-9
+           and np.allclose(rg["direction_local"], local, atol=1e-9)]
+    if not idx:
+        raise ValueError(f"sensor {name!r}: the basis has no transfer ring at {zz} m, "
+                         f"local direction {local}")
+    pre = f"{TRANSFER_PREFIX}{idx[0]}@"
+    names = list(basis.obs_names)
+    rows = [j for j, s in enumerate(names) if s.startswith(pre)]
+    phi_c = np.deg2rad([float(names[j][len(pre):]) for j in rows])
+    u = np.asarray(basis.obs_shapes, dtype=np.float64)[rows]  # (M, K)
+    r = np.asarray(basis.r, dtype=np.float64)
+    w = np.asarray(basis.omega_rad_s, dtype=np.float64)
+    flex = w > 0
+    comp = getattr(basis, "obs_mesh_compliance_m_per_n", None)
+    n = basis.n_planets
+    psi0 = float(basis.planet_angles_rad[0])
+    out = {"theta": psi0 + np.deg2rad(ang_deg) - phi_c, "dyn": {}, "res": {}}
+    for path, j0 in (("sun_mesh", 0), ("ring_mesh", n)):
+        out["dyn"][path] = (u * r[j0][None, :])[:, keep]
+        if comp is None:
+            out["res"][path] = np.zeros(len(rows))
+        else:
+            res = (np.asarray(comp, dtype=np.float64)[rows, j0]
+                   - (u[:, flex] * (r[j0, flex] / w[flex] ** 2)).sum(axis=1))
+            out["res"][path] = res / residual_factor**2
+    return out
+
+
+def moving_load_acceleration(
+    omega_rad_s: NDArray[np.float64], zeta: NDArray[np.float64], influence: dict,
+    inputs: dict, planet_angles_rad: NDArray[np.float64],
+    carrier_angle_rad: NDArray[np.float64], dt_s: float, *, chunk: int = 1 << 16,
+) -> NDArray[np.float64]:
+    """Acceleration of a fixed sensor under the planets' moving mesh loads, m/s^2, (n_t,).
+
+    ``a(t) = sum_k q_k''(t) + d^2/dt^2 [sum_n sum_path res(theta_n(t)) f_n(t)]`` with
+    ``q_k'' + 2 zeta_k omega_k q_k' + omega_k^2 q_k = sum_n sum_path W_k(theta_n(t)) f_n(t)``,
+    ``theta_n(t) = psi_n + theta_c(t)`` each planet's ring angle at each sample and W_k, res
+    the influences of :func:`sensor_influence_rings` interpolated there (periodic cubic
+    splines). The oscillators are the exact first-order-hold recursion
+    (:func:`oscillator_filters`), run in chunks of samples with their state carried over,
+    started at rest in the quasi-static state of the first sample.
+
+    Parameters
+    ----------
+    omega_rad_s, zeta : (K,)
+    influence : dict
+        ``theta`` (M,), ``dyn`` {path: (M, K)}, ``res`` {path: (M,)}.
+    inputs : dict
+        {path: (N, n_t)}: each planet's input on that path (N, the equivalent mesh excitation).
+    planet_angles_rad : (N,)
+    carrier_angle_rad : (n_t,)
+    dt_s : float
+    """
+    th_c = np.asarray(carrier_angle_rad, dtype=np.float64)
+    psi = np.asarray(planet_angles_rad, dtype=np.float64)
+    n_t = th_c.size
+    b_f, a_f = oscillator_filters(omega_rad_s, zeta, dt_s)
+    paths = list(influence["dyn"])
+    dyn = {p: periodic_spline(influence["theta"], influence["dyn"][p]) for p in paths}
+    res = {p: periodic_spline(influence["theta"], influence["res"][p]) for p in paths}
+    k_modes = b_f.shape[0]
+    state = None
+    acc = np.zeros(n_t)  # the oscillators' state part, sum_k (q_k'' - u_k)
+    direct = np.zeros(n_t)  # the modal forces' direct part, sum_k u_k
+    static = np.zeros(n_t)
+    for i0 in range(0, n_t, chunk):
+        sl = slice(i0, min(n_t, i0 + chunk))
+        u = np.zeros((sl.stop - sl.start, k_modes))
+        for n in range(psi.size):
+            th = psi[n] + th_c[sl]
+            for p in paths:
+                f = np.asarray(inputs[p][n][sl], dtype=np.float64)
+                u += dyn[p](th) * f[:, None]
+                static[sl] += res[p](th) * f
+        if state is None:
+            # quasi-static start: each filter's steady state for a constant input u[0]
+            state = np.stack([signal.lfilter_zi(b_f[m], a_f[m]) * u[0, m]
+                              for m in range(k_modes)])
+        for m in range(k_modes):
+            y, state[m] = signal.lfilter(b_f[m], a_f[m], u[:, m], zi=state[m])
+            acc[sl] += y
+        direct[sl] = u.sum(axis=1)
+    # q'' = u - 2 zeta omega q' - omega^2 q: the direct part u is exact at the samples; the
+    # state part saw the first-order hold's interpolated input, which the equaliser undoes
+    return direct + foh_equalise(acc - direct) + second_derivative(static, dt_s)
+
+
+def foh_equalise(x: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Undo the first-order hold's input interpolation: 3-tap FIR [-1/12, 7/6, -1/12].
+
+    The exact-FOH oscillators see their input linearly interpolated between samples, a
+    triangle filter of response sinc^2(f dt) = 1 - (2 pi f dt)^2 / 12 + ... (2.3 % low at
+    8.6 kHz for dt = 1/102400 s). The 3-tap filter's response 1 + (1 - cos(2 pi f dt)) / 6
+    undoes it to 8e-4 at 8.6 kHz and 4e-3 at 12.8 kHz (the measured band's top). Applied to
+    the oscillators' state response (``q'' - u``: the direct part u of the acceleration is
+    exact at the samples; the chain is linear and time-invariant in the fixed frame); the
+    first and last sample are left as they are.
+    """
+    x = np.asarray(x, dtype=np.float64)
+    out = x.copy()
+    out[1:-1] = (7.0 / 6.0) * x[1:-1] - (x[:-2] + x[2:]) / 12.0
+    return out
+
+
+def campaign_sensors(manifest_file: Path | None = None) -> list[tuple]:
+    """The accelerometers of campaign.toml: (name, angle_deg, axial_position_m, direction).
+
+    The same description the simulation reads from the imported campaign (``gearwhine
+    demo``); every run of this campaign has the same sensors (its ``[defaults.channels]``).
+    """
+    from gearwhine.io.campaign import load_manifest
+
+    man = load_manifest(manifest_file or HERE / "campaign.toml")
+    out: list[tuple] = []
+    for run in man.runs:
+        specs = [(c.name, float(c.angle_deg or 0.0), c.axial_position_m, c.direction or "radial")
+                 for c in sorted(run.channels, key=lambda c: c.source)
+                 if c.quantity == "acceleration"]
+        if out and specs != out:
+            raise ValueError(f"run {run.name!r} has other sensors than the first run")
+        out = specs
+    if not out:
+        raise ValueError("campaign.toml describes no accelerometer")
+    return out
 
 
 def tacho_waveform(
@@ -371,9 +615,14 @@ TRUTH = {
     # compliance (residual flexibility, as in the simulation); as built they are 1 % lower too
     "residual_frequency_factor": 0.99,
     "damping_factor": 1.25,
-    # sensor-to-planet transfer weights (planet_sensor_weights)
-    "window_sharpness": 3.0,
-    "window_floor": 0.05,
+    # the housing path: planets' mesh inputs as moving loads on the fixed housing, through
+    # the as-built modes (moving_load_acceleration); the sensors are campaign.toml's
+    "housing_path": "moving loads at the planets' instantaneous ring angles, as-built modes "
+                    "of the coupled basis' transfer rings (periodic cubic splines) plus the "
+                    "static residual of the modes above the basis",
+    # the excitation tables: sun positions per mesh period doubled from 256 until the STE
+    # harmonics 1..128 are converged to 2 % (compute_excitation's "auto" sampling)
+    "excitation_harmonics_converged": 128,
     # acquisition
     "integration_rate_hz": 102400.0,
     "sample_rate_hz": 25600.0,
@@ -389,7 +638,6 @@ TRUTH = {
     "settle_s": 0.4,
     "ramp": {"rpm_start": 300.0, "rpm_end": 3000.0, "duration_s": 20.0, "ripple_rpm": 6.0,
              "ripple_hz": 1.3, "hold_s": 1.0},
-    "sensors": {"acc_000deg": 0.0, "acc_100deg": 100.0},
     "torques_nm": [50.0, 100.0],
 }
 
@@ -408,15 +656,18 @@ def _as_built_gearset(gs, truth):
 
 
 def simulate_run(torque_nm: float, truth=TRUTH, *, duration_s: float | None = None,
-                 progress=None, excitation=None, basis=None) -> dict:
+                 progress=None, excitation=None, basis=None, sensors=None) -> dict:
     """One run-up of the virtual bench at an output torque: returns the channels (float64).
 
     ``excitation`` and ``basis`` replace H2's ``compute_excitation`` and H3's
-    ``build_modal_basis`` results (tests use small stand-ins).
+    ``build_modal_basis`` results (tests use small stand-ins; a stand-in basis needs transfer
+    rings for the sensors). ``sensors`` (name, angle_deg, axial_m, direction) default to
+    campaign.toml's (:func:`campaign_sensors`).
     """
     from gearwhine.simulate.gearset import bundled_gearset_path, load_gearset
     from gearwhine.simulate.geometry import compute_geometry
 
+    sensors = campaign_sensors() if sensors is None else list(sensors)
     gs_design = load_gearset(bundled_gearset_path("neufond2019"))
     gs = _as_built_gearset(gs_design, truth)
     n = gs.n_planets
@@ -424,13 +675,15 @@ def simulate_run(torque_nm: float, truth=TRUTH, *, duration_s: float | None = No
     if excitation is None:
         from gearwhine.simulate.excitation import compute_excitation
 
-        excitation = compute_excitation(gs, torque_nm=torque_nm)
+        excitation = compute_excitation(
+            gs, torque_nm=torque_nm, n_positions="auto",
+            n_harmonics_converged=truth["excitation_harmonics_converged"])
     exc = excitation
     if basis is None:
         from gearwhine.simulate.modal import build_modal_basis
 
         basis = build_modal_basis(gs, mean_stiffness_n_per_m=exc.mean_stiffness_n_per_m,
-                                  model="full", fmax_hz=10_000.0)
+                                  model="full", fmax_hz=10_000.0, sensors=sensors)
     # as-built structure: frequency and damping factors (the design model is the simulation's)
     keep = np.asarray(basis.freq_hz) > 5.0  # rigid-body modes carry no mesh deflection
     kinds = np.asarray(basis.mode_type)[keep]
@@ -439,9 +692,6 @@ def simulate_run(torque_nm: float, truth=TRUTH, *, duration_s: float | None = No
     omega = np.asarray(basis.omega_rad_s)[keep] * fac
     zeta = np.asarray(basis.zeta)[keep] * truth["damping_factor"]
     r = np.asarray(basis.r)[:, keep]
-    names = list(basis.obs_names)
-    obs = np.asarray(basis.obs_shapes)[[names.index(f"housing@planet{i}") for i in range(n)]]
-    obs = obs[:, keep]
 
     fs_int = truth["integration_rate_hz"]
     dec = int(round(fs_int / truth["sample_rate_hz"]))
@@ -479,18 +729,24 @@ def simulate_run(torque_nm: float, truth=TRUTH, *, duration_s: float | None = No
         d_t[i] += e * np.cos(th_p + ph - (np.pi / 2 - a_s))
         d_t[n + i] += e * np.cos(th_p + ph - (np.pi / 2 + a_r))
     c_res = residual_mesh_compliance(basis, truth)
-    dte, acc_pl = integrate_modal(omega, zeta, r, k_t, d_t, 1.0 / fs_int, obs,
-                                  residual_compliance=c_res, progress=progress)
+    # the gear set in the carrier frame (eq. 25 in time); no observation there: the housing
+    # answers the mesh inputs in the fixed frame below
+    dte, _ = integrate_modal(omega, zeta, r, k_t, d_t, 1.0 / fs_int, np.zeros((0, r.shape[1])),
+                             residual_compliance=c_res, progress=progress)
+    # the equivalent mesh excitation f_j = k_j delta_j - g_j e_j: what drives the modes (r^T f)
+    f_exc = k_t * d_t - (k_t - k_t.mean(axis=1, keepdims=True)) * dte
+    del k_t, d_t
+    inputs = {"sun_mesh": f_exc[:n], "ring_mesh": f_exc[n:]}
     planet_angles = np.asarray(gs.planet_angles_rad)
     rng = np.random.default_rng([truth["seed"], int(round(torque_nm))])
-    out = {}
+    out = {"sensor_names": [s_[0] for s_ in sensors]}
     start = int(round(truth["settle_s"] * fs_int))
-    for name, ang in truth["sensors"].items():
-        w = planet_sensor_weights(th_c, planet_angles, np.deg2rad(ang),
-                                  sharpness=truth["window_sharpness"],
-                                  floor=truth["window_floor"])
-        a = (w * acc_pl).sum(axis=0)[start:]
-        out[name] = decimate_by(a, dec) + rng.normal(
+    for sensor in sensors:
+        infl = sensor_influence_rings(basis, sensor, keep,
+                                      residual_factor=truth["residual_frequency_factor"])
+        a = moving_load_acceleration(omega, zeta, infl, inputs, planet_angles, th_c,
+                                     1.0 / fs_int)[start:]
+        out[sensor[0]] = decimate_by(a, dec) + rng.normal(
             0.0, truth["accelerometer_noise_m_s2_rms"], (a.size + dec - 1) // dec)
     th_out = th_sun[start:] - th_sun[start]
     tacho, _ = tacho_waveform(th_out[::dec], truth["sample_rate_hz"],
@@ -498,10 +754,12 @@ def simulate_run(torque_nm: float, truth=TRUTH, *, duration_s: float | None = No
                               jitter_s=truth["tacho_jitter_s"])
     out["tacho"] = tacho
     out["rpm_true"] = rpm[start::dec]
+    out["sensors"] = [list(s_) for s_ in sensors]
     out["dte_rms_m"] = np.sqrt(np.mean((dte - dte.mean(axis=1, keepdims=True)) ** 2, axis=1))
     out["design_freq_hz"] = np.asarray(basis.freq_hz)[keep]
     out["as_built_freq_hz"] = omega / (2 * np.pi)
     out["load_sharing"] = np.asarray(getattr(exc, "load_sharing", np.full(n, 1.0 / n)))
+    out["excitation_positions"] = int(n_pos)
     return out
 
 
@@ -563,7 +821,7 @@ def make_recording(torque_nm: float, truth=TRUTH, *, duration_s: float | None = 
     sens = truth["accelerometer_sensitivity_v_per_m_s2"]
     chans = []
     ranges = {}
-    for i, name in enumerate(truth["sensors"]):
+    for i, name in enumerate(run["sensor_names"]):
         volts = run[name] * sens
         fs_v = choose_range_v(float(np.abs(volts).max()))
         ranges[name] = fs_v
@@ -571,7 +829,7 @@ def make_recording(torque_nm: float, truth=TRUTH, *, duration_s: float | None = 
                                 quantity="voltage", scale=fs_v / 32767.0,
                                 full_scale=(-32767.0, 32767.0)))
     tacho_fs = 10.0
-    chans.append(RawChannel(name=f"ai{len(truth['sensors'])}",
+    chans.append(RawChannel(name=f"ai{len(run['sensor_names'])}",
                             raw=adc_codes(run["tacho"], tacho_fs), unit="V", quantity="voltage",
                             scale=tacho_fs / 32767.0, full_scale=(-32767.0, 32767.0)))
     meta = {
@@ -617,7 +875,10 @@ def main(argv=None) -> int:
         write_recording_hdf5(path, rec, compression="gzip")
         summary[f"{torque:g}"] = {
             "file": path.name, "seconds": round(time.perf_counter() - t0, 1),
-            "acc_rms_m_s2": {k: float(np.sqrt(np.mean(run[k] ** 2))) for k in TRUTH["sensors"]},
+            "acc_rms_m_s2": {k: float(np.sqrt(np.mean(run[k] ** 2)))
+                             for k in run["sensor_names"]},
+            "sensors": run["sensors"],
+            "excitation_positions_per_mesh_period": run["excitation_positions"],
             "dte_rms_um": [round(1e6 * float(v), 4) for v in run["dte_rms_m"]],
             "adc_range_v": rec.metadata["adc_range_v"],
             "load_sharing": [round(float(v), 4) for v in run["load_sharing"]],

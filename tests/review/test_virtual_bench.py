@@ -100,18 +100,183 @@ def test_fourier_table_is_exact_for_band_limited_tables(vb):
                     rtol=0, atol=1e-12)
 
 
-def test_planet_sensor_weights_follow_the_planets(vb):
-    # three planets at 0, 120, 240 deg; sensor at 0 deg; carrier turns one revolution
-    th_c = np.linspace(0.0, 2 * np.pi, 361)
-    w = vb.planet_sensor_weights(th_c, np.deg2rad([0.0, 120.0, 240.0]), 0.0, sharpness=3.0,
-                                 floor=0.05)
-    assert w.shape == (3, 361)
-    # planet 0 under the sensor at t = 0 -> 1; planet 2 (240 deg) arrives after 120 deg
-    assert_allclose(w[0, 0], 1.0, rtol=0, atol=1e-12)
-    assert np.argmax(w[2]) == 120 and np.argmax(w[1]) == 240
-    # documented values: 60 deg away -> 0.05 + 0.95 * 0.75^3, 180 deg away -> the floor
-    assert_allclose(w[0, 60], 0.05 + 0.95 * 0.75**3, rtol=1e-12)
-    assert_allclose(w[0, 180], 0.05, rtol=1e-12)
+# ------------------------------------------------------------------ moving loads on a housing
+N = 3
+PSI = 2 * np.pi * np.arange(N) / N
+
+
+def _ring_housing(n_nodes: int = 24):
+    """Scalar (radial) ring of point masses with neighbour springs, a weak foundation and two
+    stiff feet at 210 / 330 deg (not axisymmetric). Returns (omega, zeta, phi, node angles)."""
+    m, kc, kg, kfoot = 0.5, 4e8, 2e7, 5e9
+    th = 2 * np.pi * np.arange(n_nodes) / n_nodes
+    k = np.zeros((n_nodes, n_nodes))
+    for i in range(n_nodes):
+        j = (i + 1) % n_nodes
+        k[[i, j], [i, j]] += kc
+        k[i, j] -= kc
+        k[j, i] -= kc
+        k[i, i] += kg
+    for a in (210.0, 330.0):
+        k[int(round(a / 360.0 * n_nodes)) % n_nodes, int(round(a / 360.0 * n_nodes)) % n_nodes] \
+            += kfoot
+    w2, v = np.linalg.eigh(k / m)
+    return np.sqrt(w2), np.full(n_nodes, 0.02), v / np.sqrt(m), th
+
+
+def _kernel(theta, nodes, kappa=4.0):
+    """Smooth spreading of a force at ring angle theta over the nodes (weights sum to 1)."""
+    e = np.exp(kappa * np.cos(np.subtract.outer(np.atleast_1d(theta), nodes)))
+    return e / e.sum(axis=-1, keepdims=True)
+
+
+@pytest.fixture(scope="module")
+def ring():
+    return _ring_housing()
+
+
+def _influence(ring, sensor_node, n_grid=64):
+    omega, zeta, phi, nodes = ring
+    grid = 2 * np.pi * np.arange(n_grid) / n_grid
+    rho = _kernel(grid, nodes) @ phi  # (n_grid, K): each mode's participation at the load
+    return grid, rho, {"theta": grid, "dyn": {"ring_mesh_force": phi[sensor_node] * rho},
+                       "res": {"ring_mesh_force": np.zeros(n_grid)}}
+
+
+def _forces(rng, zr, identical, p=3):
+    f0 = rng.normal(size=p + 1) + 1j * rng.normal(size=p + 1)
+    f0[0] = f0[0].real
+    f = f0[None, :] * np.exp(1j * np.outer(PSI, np.arange(p + 1)) * zr)  # the mesh delays
+    if not identical:  # load sharing +-15 %, mesh phase errors
+        f = f * np.array([1.0, 1.15, 0.85])[:, None] * np.exp(
+            1j * np.array([0.0, 0.2, -0.1]))[:, None] ** np.arange(p + 1)[None, :]
+    return f
+
+
+def _bench_lines(vb, ring, node, f, psi, zr, fc, per_rev=3072, n_rev=2, settle_rev=5):
+    """The bench's moving-load signal at constant carrier speed, as two-sided lines at carrier
+    orders 0 .. per_rev/2 - 1 (whole revolutions after a settling interval, and one before
+    the end: the equaliser leaves the last sample as it is)."""
+    omega, zeta, _, _ = ring
+    fs = per_rev * fc
+    n_t = (settle_rev + n_rev + 1) * per_rev
+    t = np.arange(n_t) / fs
+    th_c = 2 * np.pi * fc * t
+    p = np.arange(f.shape[1])
+    # each planet's force in time, its mesh phase the integral of the speed (Zr theta_c)
+    sig = np.stack([2 * (fn @ np.exp(1j * np.outer(p, zr * th_c))).real - fn[0].real
+                    for fn in f])
+    _, _, infl = _influence(ring, node)
+    a = vb.moving_load_acceleration(omega, zeta, infl, {"ring_mesh_force": sig}, psi, th_c,
+                                    1 / fs)
+    x = np.fft.rfft(a[settle_rev * per_rev:(settle_rev + n_rev) * per_rev]) / (n_rev * per_rev)
+    return x[::n_rev][: per_rev // 2]
+
+
+def test_moving_loads_keep_only_multiples_of_n_for_identical_planets(vb, ring, rng):
+    # McFadden & Smith: identical, equally spaced planets leave only carrier orders = 0 mod N
+    # at a fixed sensor for ANY housing (feet here). In the bench each planet's contribution
+    # is planet 0's shifted by T_c / N (1024 samples of 3072 per revolution: exactly), so the
+    # other orders cancel to rounding (measured 4e-26 of the power)
+    zr, fc = 23, 25.0
+    lines = _bench_lines(vb, ring, 0, _forces(rng, zr, identical=True), PSI, zr, fc)
+    o = np.arange(lines.size)
+    c2 = np.abs(lines) ** 2
+    assert c2[o % N != 0].sum() < 1e-12 * c2.sum()
+    # the test can fail: planet 1 pinned 1.5 deg late brings the other orders back (1e-3)
+    bad = _bench_lines(vb, ring, 0, _forces(rng, zr, identical=True),
+                       PSI + np.radians([0.0, -1.5, 0.0]), zr, fc)
+    c2 = np.abs(bad) ** 2
+    assert c2[o % N != 0].sum() > 1e-4 * c2.sum()
+
+
+def test_moving_loads_match_the_fixed_frame_line_spectrum(vb, ring, rng):
+    # two independent computations of the same physics: the bench (time domain, moving loads,
+    # splines, first-order-hold oscillators) and gearwhine.simulate.transfer (angular Fourier
+    # series, each line's transfer at its own fixed-frame frequency)
+    from gearwhine.simulate.transfer import AngularTransfer, angular_fourier, fixed_frame_spectrum
+
+    omega, zeta, phi, nodes = ring
+    zr, fc = 23, 25.0  # mesh 575 Hz, harmonics up to 3; the ring's modes 1.4-8.9 kHz
+    f = _forces(rng, zr, identical=False)
+    psi = PSI + np.radians([0.0, -1.5, 0.0])
+    for node in (0, 7):
+        grid, rho, _ = _influence(ring, node)
+        orders, rho_k = angular_fourier(rho, grid)
+        tr = AngularTransfer(path="ring_mesh_force", sensor_names=("s",), angular_order=orders,
+                             kind="modal", omega_rad_s=omega, zeta=zeta,
+                             modal_coefficients=phi[node][None, None, :] * rho_k[None],
+                             static_coefficients=np.zeros((1, orders.size), complex))
+        want = fixed_frame_spectrum([tr], {"ring_mesh_force": f[None]}, zr, psi, [fc])[
+            "s"].coefficients[0]
+        got = _bench_lines(vb, ring, node, f, psi, zr, fc)
+        n_o = min(want.size, got.size)
+        big = np.abs(want[:n_o]) > 1e-3 * np.abs(want[:n_o]).max()
+        o = np.arange(n_o)
+        assert (big & (o % N != 0)).sum() > 10  # the per-planet lines are there and compared
+        # 2e-3: the bench's spline through 64 load angles (the kernel's angular orders fall as
+        # I_k(4) / I_0(4): ~1e-3 at k = 6, interpolated to (k h)^4 ~ 1e-2 of that), the
+        # first-order hold after its equaliser (< 1e-3 below 9 kHz) and rounding. Measured:
+        # 3e-4 (sensor node 0) and 1e-4 (node 7) at worst over the lines above 1e-3 of the
+        # strongest. Without the equaliser the first-order hold alone is 2 % off at 8.6 kHz
+        err = np.abs(got[:n_o][big] - want[:n_o][big]) / np.abs(want[:n_o][big])
+        assert err.max() < 2e-3, (node, err.max())
+
+
+def test_oscillator_filters_and_equaliser_give_the_modal_accelerance(vb):
+    # a sine input through one mode: the steady acceleration is -W^2 / (w^2 - W^2 + 2i z w W)
+    fs, w, z = 102_400.0, 2 * np.pi * 3000.0, 0.02
+    b, a = vb.oscillator_filters(np.array([w, 0.0]), np.array([z, 0.0]), 1 / fs)
+    assert np.all(b[1] == 0.0)  # a rigid-body mode passes nothing
+    t = np.arange(int(0.3 * fs)) / fs
+    for f_in in (1000.0, 8600.0, 12_000.0):
+        big_w = 2 * np.pi * f_in
+        u = np.sin(big_w * t)
+        y = u + vb.foh_equalise(signal_lfilter(b[0], a[0], u) - u)  # as the bench does
+        tail = slice(-int(0.05 * fs), None)  # 0.25 s = 94 time constants: transient gone
+        fit = np.stack([np.sin(big_w * t[tail]), np.cos(big_w * t[tail])], axis=1)
+        amp = np.hypot(*np.linalg.lstsq(fit, y[tail], rcond=None)[0])
+        want = big_w**2 / abs(w**2 - big_w**2 + 2j * z * w * big_w)
+        # the equalised first-order hold: 8e-4 at 8.6 kHz, 3e-3 at 12 kHz (its docstring);
+        # without the equaliser the hold alone is 2.3 % low at 8.6 kHz
+        assert abs(amp / want - 1.0) < 4e-3, f_in
+
+
+def signal_lfilter(b, a, x):
+    from scipy import signal
+
+    return signal.lfilter(b, a, x)
+
+
+def test_second_derivative_and_periodic_spline(vb):
+    fs = 102_400.0
+    t = np.arange(4096) / fs
+    w = 2 * np.pi * 9000.0
+    d2 = vb.second_derivative(np.sin(w * t), 1 / fs)
+    # the 9-point stencil: 1.4e-5 relative at 9 kHz (its docstring); interior samples
+    assert_allclose(d2[4:-4], -(w**2) * np.sin(w * t[4:-4]), rtol=0, atol=2e-5 * w**2)
+    # a non-uniform ring: 48 angles jittered by up to 0.3 of their spacing
+    ang = (np.arange(48) + np.random.default_rng(2).uniform(-0.3, 0.3, 48)) * 2 * np.pi / 48
+    f = vb.periodic_spline(ang, np.stack([np.cos(2 * ang), np.sin(3 * ang)], axis=1))
+    x = np.linspace(-7.0, 7.0, 501)  # any angle range, wrapped
+    got = f(x)
+    # a periodic cubic spline through 48 points: (k h)^4 / 384-ish error, < 2e-3 for k <= 3
+    assert_allclose(got, np.stack([np.cos(2 * x), np.sin(3 * x)], axis=1), rtol=0, atol=2e-3)
+    assert got.shape == (501, 2)
+
+
+def test_campaign_sensors_are_the_manifests_and_the_recordings(vb):
+    import json
+
+    sensors = vb.campaign_sensors()
+    # campaign.toml: two radial accelerometers at 0 and 100 deg, axial position not given
+    assert sensors == [("acc_000deg", 0.0, None, "radial"), ("acc_100deg", 100.0, None, "radial")]
+    # the recordings in the repository were made for these sensors (truth.json says which):
+    # editing campaign.toml without regenerating fails here
+    truth = json.loads((SCRIPT.parent / "truth.json").read_text())
+    for run in truth["runs"].values():
+        assert [tuple(s) for s in run["sensors"]] == sensors
+    assert "window_sharpness" not in truth and "window_floor" not in truth
 
 
 def test_tacho_pulses_match_the_shaft(vb):
@@ -154,44 +319,66 @@ def test_excitation_band_limit_follows_the_mesh_frequency(vb):
     assert_allclose(got, want, rtol=0, atol=1e-11)
 
 
+def _stand_in_basis(rng, n_ring=36):
+    """A 4-mode stand-in of the coupled basis (the real one takes 30 s): mesh vectors, and
+    a radial transfer ring whose shapes carry angular orders 0..3 (housing-like lobes)."""
+    from types import SimpleNamespace
+
+    f_modes = np.array([900.0, 1700.0, 2600.0, 3900.0])
+    ang = np.arange(n_ring) * 360.0 / n_ring
+    lobes = np.array([0, 1, 2, 3])
+    u = 0.05 * np.cos(np.outer(np.radians(ang), lobes) + rng.uniform(0, 2 * np.pi, 4))
+    return SimpleNamespace(
+        freq_hz=f_modes, omega_rad_s=2 * np.pi * f_modes, zeta=np.full(4, 0.03),
+        r=rng.normal(size=(6, 4)) * 0.05, mode_type=("housing",) * 4, n_planets=3,
+        planet_angles_rad=PSI, obs_names=tuple(f"transfer0@{a:.6f}" for a in ang),
+        obs_shapes=u, metadata={"housing_support": "flange", "transfer_rings": [
+            {"axial_position_m": 0.045, "direction_local": [1.0, 0.0, 0.0]}]})
+
+
 def test_bench_run_puts_mesh_lines_and_planet_pass_at_the_kinematic_frequencies(vb):
-    # a constant 1500 rpm "ramp" on a 4-mode stand-in structure (the real basis takes 30 s):
-    # the sensor must show the mesh frequency Zr fc = 540 Hz and its neighbours at multiples
-    # of the carrier frequency fc = 5 Hz; the tacho one pulse per sun revolution (25 Hz)
+    # a constant 1500 rpm "ramp" on the stand-in structure: the sensor must show the mesh
+    # frequency Zr fc = 540 Hz and the planet-pass lines where the kinematics put them, at
+    # carrier orders 108 + n with n = 0 mod 3 (fc = 5 Hz); the tacho one pulse per sun
+    # revolution (25 Hz)
     from types import SimpleNamespace
 
     n_pos = 64
     ph = np.arange(n_pos) / n_pos
     k = 2.4e8 * (1 + 0.1 * np.sign(np.sin(2 * np.pi * ph)))
     ste = 1e-6 * (1 + 0.2 * np.sign(np.sin(2 * np.pi * ph)))
+    # the same table on every mesh: in phase, which is the seed set's phasing (Zr / N = 36)
     exc = SimpleNamespace(k_mesh_n_per_m=np.tile(k, (6, 1)), ste_m=np.tile(ste, (6, 1)),
                           mean_stiffness_n_per_m=np.full(6, k.mean()))
-    f_modes = np.array([900.0, 1700.0, 2600.0, 3900.0])
-    rng = np.random.default_rng(1)
-    basis = SimpleNamespace(freq_hz=f_modes, omega_rad_s=2 * np.pi * f_modes,
-                            zeta=np.full(4, 0.03), r=rng.normal(size=(6, 4)) * 0.05,
-                            mode_type=("housing",) * 4,
-                            obs_names=("housing@planet0", "housing@planet1", "housing@planet2"),
-                            obs_shapes=rng.normal(size=(3, 4)) * 0.05)
+    basis = _stand_in_basis(np.random.default_rng(1))
     truth = dict(vb.TRUTH, ramp={"rpm_start": 1500.0, "rpm_end": 1500.0, "duration_s": 1.2,
                                  "ripple_rpm": 0.0, "ripple_hz": 1.0, "hold_s": 0.2},
                  settle_s=0.2, excitation_stop_hz=8000.0, excitation_pass_hz=6000.0)
-    run = vb.simulate_run(100.0, truth, excitation=exc, basis=basis)
+    sensors = [("acc_000deg", 0.0, None, "radial"), ("acc_100deg", 100.0, None, "radial")]
+    run = vb.simulate_run(100.0, truth, excitation=exc, basis=basis, sensors=sensors)
     fs = truth["sample_rate_hz"]
     x = run["acc_000deg"]
     assert x.size == int(1.2 * fs) and np.all(np.isfinite(x))
     # exactly 6 carrier revolutions (1.2 s at fc = 5 Hz): every carrier order on a bin
     spec = np.abs(np.fft.rfft(x * np.hanning(x.size)))
     f = np.fft.rfftfreq(x.size, 1 / fs)
-    top = f[np.argmax(spec[(f > 100) & (f < 4000)]) + np.argmax(f > 100)]
-    # everything sits on carrier orders: the strongest line is a multiple of fc = 5 Hz within
-    # a bin (0.83 Hz); measured: 1615 Hz = 3 x 540 - 5, the lower sideband of H3
-    assert abs(top / 5.0 - round(top / 5.0)) * 5.0 < 0.9
-    # the mesh line and, with the planet errors, its first sidebands (540 +- 5 Hz) stand out
-    # of the noise floor (median bin) by more than 20 dB
-    floor = np.median(spec[(f > 100) & (f < 4000)])
-    for fq in (540.0, 535.0, 545.0):
-        assert spec[np.argmin(np.abs(f - fq))] > 10 * floor, fq
+    band = (f > 100) & (f < 4000)
+    top = f[np.argmax(spec[band]) + np.argmax(band)]
+    # the strongest line is a multiple of fc = 5 Hz within a bin (0.83 Hz)
+    assert abs(top / 5.0 - round(top / 5.0)) * 5.0 < 0.9, top
+    floor = np.median(spec[band])
+
+    def at(fq):
+        return spec[np.argmin(np.abs(f - fq))]
+
+    # the mesh line and the planet-pass sidebands n = +-3 (540 -+ 15 Hz: the 3-lobe shape
+    # of the housing seen by the planets moving past) stand out of the floor by > 20 dB
+    for fq in (540.0, 525.0, 555.0):
+        assert at(fq) > 10 * floor, fq
+    # n = +-1 (535 / 545 Hz) cancel for in-phase, equally spaced planets whatever the housing;
+    # the pin-position errors (sub-micron) and the run-out (at the planet's spin, 2.7 fc,
+    # not a carrier order) leave them > 20 dB under the n = +-3 lines
+    assert max(at(535.0), at(545.0)) < 0.1 * min(at(525.0), at(555.0))
     # tacho: rising edges 25 per second
     t = run["tacho"]
     edges = np.count_nonzero((t[1:] > 2.5) & (t[:-1] <= 2.5))

@@ -105,3 +105,72 @@ def test_bench_integrator_matches_the_spectral_solver(vb, seed_set, rpm):
     sun = slice(0, exc.n_planets)
     ratio0 = ism0[sun].std(axis=1) / mine[sun].std(axis=1)
     assert np.all(np.abs(ratio0 - 1.0) > 0.1), ratio0
+
+
+@pytest.mark.validation
+def test_bench_sensor_signal_matches_the_fixed_frame_transfer(vb):
+    # The whole housing path on the seed set's FE basis (flange housing, the campaign's two
+    # sensors): the bench (time integration of eq. 25, then the planets' mesh inputs as moving
+    # loads through the housing modes, splines, time domain) against the simulation chain
+    # (spectral run-up, then gearwhine.simulate.transfer's angular Fourier series, each line
+    # at its own fixed-frame frequency). Same as-built gear set (the bench's pin-position
+    # errors: unequal load sharing, so the per-planet lines n != 0 mod 3 are there), the
+    # as-built structure, run-out and noise switched off; constant 1500 rpm.
+    from gearwhine.io.cache import cached_excitation, cached_modal_basis
+    from gearwhine.io.sector_cache import sector_influence_cached
+    from gearwhine.simulate.excitation import compute_excitation
+    from gearwhine.simulate.gearset import load_gearset
+    from gearwhine.simulate.runup import housing_transfer, run_up
+
+    design = load_gearset("neufond2019")
+    sensors = vb.campaign_sensors()
+    # the demo's basis (same cache keys as `gearwhine demo`: shared with tests/test_demo.py)
+    exc_d = cached_excitation(design, torque_nm=100.0, n_positions="auto",
+                              n_harmonics_converged=93, body_influence=sector_influence_cached)
+    basis = cached_modal_basis(design, mean_stiffness_n_per_m=exc_d.mean_stiffness_n_per_m,
+                               model="full", fmax_hz=10_000.0, sensors=sensors)
+    gs = vb._as_built_gearset(design, vb.TRUTH)
+    exc = compute_excitation(gs, torque_nm=100.0, n_positions=512,
+                             body_influence=sector_influence_cached)
+    assert np.ptp(exc.load_sharing) > 0.1  # the pin errors share the load unequally
+    rpm, fc = 1500.0, 1500.0 / 60.0 * 27 / 135  # carrier 5 Hz, mesh 540 Hz
+    truth = dict(vb.TRUTH, housing_frequency_factor=1.0, gear_frequency_factor=1.0,
+                 residual_frequency_factor=1.0, damping_factor=1.0,
+                 planet_runout_um=[0.0, 0.0, 0.0], accelerometer_noise_m_s2_rms=0.0,
+                 settle_s=0.4, ramp={"rpm_start": rpm, "rpm_end": rpm, "duration_s": 1.0,
+                                     "ripple_rpm": 0.0, "ripple_hz": 1.0, "hold_s": 0.2})
+    run = vb.simulate_run(100.0, truth, excitation=exc, basis=basis, sensors=sensors)
+    # the chain: every mesh harmonic below the bench's 16 kHz pass band
+    ru = run_up(gs, exc, basis, [rpm], n_harmonics=29)
+    spec = housing_transfer(ru, exc, basis, gs.ring.teeth, gs.planet_angles_rad, sensors,
+                            fmax_hz=10_000.0)
+    fs = truth["sample_rate_hz"]
+    for name, *_ in sensors:
+        x = run[name][int(0.2 * fs):]  # after the 0.2 s hold: 0.8 s = 4 carrier revolutions
+        lines = 2 * np.abs(np.fft.rfft(x)) / x.size  # every carrier order on a bin (1.25 Hz)
+        ms = spec[name]
+        o = ms.carrier_order
+        sel = (o > 0) & (o * fc < 10_000.0)
+        want = 2 * np.abs(ms.coefficients[0][sel])
+        got = lines[np.round(o[sel] * fc * x.size / fs).astype(int)]
+        n_ok = (o[sel] % 3 == 0)
+        # the power in the band within 5 % (0.2 dB). The two methods differ mainly by the
+        # bench's first-order hold in the carrier-frame DTE integration: its input is linear
+        # between samples, sinc^2(f h) on the dynamic response (measured on the ring meshes'
+        # DTE: 0.2 % low at the first mesh harmonic, 2-4 % from the 11th, 6-10 kHz, where the
+        # housing lines are strongest), which reaches the housing through the parametric part
+        # g e of the mesh input; then the excitation's band taper (16-24 kHz) against the
+        # chain's 29 harmonics and the splines through the 66 ring nodes (< 1e-3 for angular
+        # orders <= 10). Measured: -2.6 % at both sensors
+        assert abs((got**2).sum() / (want**2).sum() - 1.0) < 0.05, name
+        # the lines that carry 90 % of the power (19 lines), each within 7 % (measured 4.0 %)
+        srt = np.argsort(-want)
+        top = srt[: np.searchsorted(np.cumsum(want[srt] ** 2) / (want**2).sum(), 0.9) + 1]
+        assert np.all(np.abs(got[top] / want[top] - 1.0) < 0.07), name
+        # the per-planet lines (carrier orders n != 0 mod 3, from the unequal load sharing):
+        # present in both (the strongest is 0.18 of the strongest line), their power within
+        # 12 % (measured -6.0 %: differences between planets amplify the small differences
+        # above); a wrong planet angle or sensor mapping moves them by factors, not per cent
+        off = ~n_ok & (want > 1e-3 * want.max())
+        assert want[~n_ok].max() > 1e-2 * want.max()
+        assert abs((got[off] ** 2).sum() / (want[off] ** 2).sum() - 1.0) < 0.12, name
