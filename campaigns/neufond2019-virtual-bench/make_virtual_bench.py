@@ -6,8 +6,9 @@ What this is
 There is no real bench data in the repository. This script plays the part of a test bench: it
 produces run-up recordings of the Neufond et al. 2019 planetary set (DOI
 10.1177/0954406219853313) at several output torques, with housing accelerometers at different
-angles and a tacho on the input shaft, from a model that is *independent of the spectral
-solver* the simulation chain uses:
+angles and a tacho on the input shaft, from a model that has the simulation chain's physics
+but is *independent of its spectral solver and of the fixed-frame transfer's angular Fourier
+series* (``gearwhine.simulate.spectral``, ``gearwhine.simulate.transfer``):
 
 * the parametric modal equations (eq. 25) are integrated **in time**, step by step, with the
   exact first-order-hold discretisation of each modal oscillator and an implicit (per step,
@@ -29,7 +30,11 @@ solver* the simulation chain uses:
   periodic cubic splines. No window, no angular Fourier series, no line-by-line frequency
   evaluation: every line is answered at its own fixed-frame frequency because the housing
   oscillators run in fixed time (the brute-force moving-load reference of
-  ``tests/simulate/test_transfer.py``, here on the FE housing, along a speed ramp);
+  ``tests/simulate/test_transfer.py``, here on the FE housing, along a speed ramp). Both
+  paths of each planet: its ring mesh and its sun mesh, whose forces reach the housing through
+  the coupled modes (the sun and carrier bearings sit in the housing's bores). The mapping
+  from the basis' carrier-frame rings to a moving load needs the axisymmetric housing
+  (``support = "flange"``, the bundled set's), the paper's assumption and the simulation's;
 * the as-built set has per-planet manufacturing errors: tangential pin-position errors (through
   the multi-mesh contact: unequal load sharing, eq. 9-18) and planet run-out (a once-per-planet-
   revolution transmission error added to each planet's two meshes in time), which the paper
@@ -71,6 +76,8 @@ __all__ = [
     "moving_load_acceleration",
     "foh_equalise",
     "campaign_sensors",
+    "TRUTH",
+    "TRUTH_NOTES",
     "tacho_waveform",
 ]
 
@@ -642,6 +649,36 @@ TRUTH = {
 }
 
 
+#: What each as-built difference is (written to truth.json beside the values): the differences
+#: from the design model the simulation uses, which are what the demo's scores measure.
+TRUTH_NOTES = {
+    "physics": "The same physics as gearwhine's chain (extended, body-coupled contact of "
+               "compute_excitation; the coupled gear set + drivetrain + FE housing basis of "
+               "build_modal_basis with the campaign's sensors; the fixed-frame housing path), "
+               "computed independently: eq. 25 integrated in time along the ramp, then the "
+               "planets' mesh inputs as moving loads at their instantaneous ring angles "
+               "through the housing modes at the load point and at each sensor.",
+    "planet_position_error_um": "tangential pin-position errors of planets 0, 1, 2 (through "
+                                "the multi-mesh contact: unequal load sharing, see runs.*."
+                                "load_sharing; the source of the sidebands at carrier orders "
+                                "the perfect set cancels)",
+    "planet_runout_um": "planet tooth run-out, a once-per-planet-revolution transmission error "
+                        "on both meshes of each planet (lines at the planets' spin orders)",
+    "housing_frequency_factor": "as-built natural frequencies of the housing modes / design",
+    "gear_frequency_factor": "as-built natural frequencies of the other modes / design",
+    "residual_frequency_factor": "the modes above the 10 kHz basis (static residual of the "
+                                 "meshes and of the sensors' transfer) as built: compliance "
+                                 "/ factor^2",
+    "damping_factor": "as-built modal damping ratios / design (0.02)",
+    "housing_path": "how the sensors see the planets (no planet-to-sensor window weights)",
+    "sensors": "runs.*.sensors: name, angle_deg, axial_position_m (null: the ring's axial "
+               "centre), direction, read from campaign.toml",
+    "acquisition": "accelerometer_noise_m_s2_rms (white, before the ADC), 16-bit ADC with a "
+                   "per-channel range of 25 % headroom (runs.*.adc_range_v), tacho edge "
+                   "jitter tacho_jitter_s rms, speed ramp with ripple (ramp)",
+}
+
+
 def _as_built_gearset(gs, truth):
     """The bundled (design) gear set with the bench's pin-position errors."""
     import dataclasses
@@ -889,7 +926,8 @@ def main(argv=None) -> int:
               f"{time.perf_counter() - t0:.1f} s", flush=True)
     (out / "truth.json").write_text(json.dumps({"statement": "SYNTHETIC: the as-built "
                                                 "parameters of the virtual bench",
-                                                **TRUTH, "runs": summary}, indent=2) + "\n")
+                                                "notes": TRUTH_NOTES, **TRUTH,
+                                                "runs": summary}, indent=2) + "\n")
     return 0
 
 
