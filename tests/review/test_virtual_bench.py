@@ -277,6 +277,10 @@ def test_campaign_sensors_are_the_manifests_and_the_recordings(vb):
     for run in truth["runs"].values():
         assert [tuple(s) for s in run["sensors"]] == sensors
     assert "window_sharpness" not in truth and "window_floor" not in truth
+    # every as-built difference is explained beside its value
+    for key in ("planet_position_error_um", "planet_runout_um", "housing_frequency_factor",
+                "gear_frequency_factor", "residual_frequency_factor", "damping_factor"):
+        assert key in truth and truth["notes"][key], key
 
 
 def test_tacho_pulses_match_the_shaft(vb):
