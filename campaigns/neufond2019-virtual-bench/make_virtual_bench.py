@@ -520,6 +520,8 @@ def moving_load_acceleration(
 def foh_equalise(x: NDArray[np.float64]) -> NDArray[np.float64]:
     """Undo the first-order hold's input interpolation: 3-tap FIR [-1/12, 7/6, -1/12].
 
+    Along the last axis.
+
     The exact-FOH oscillators see their input linearly interpolated between samples, a
     triangle filter of response sinc^2(f dt) = 1 - (2 pi f dt)^2 / 12 + ... (2.3 % low at
     8.6 kHz for dt = 1/102400 s). The 3-tap filter's response 1 + (1 - cos(2 pi f dt)) / 6
@@ -530,7 +532,7 @@ def foh_equalise(x: NDArray[np.float64]) -> NDArray[np.float64]:
     """
     x = np.asarray(x, dtype=np.float64)
     out = x.copy()
-    out[1:-1] = (7.0 / 6.0) * x[1:-1] - (x[:-2] + x[2:]) / 12.0
+    out[..., 1:-1] = (7.0 / 6.0) * x[..., 1:-1] - (x[..., :-2] + x[..., 2:]) / 12.0
     return out
 
 

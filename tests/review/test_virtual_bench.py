@@ -263,6 +263,9 @@ def test_second_derivative_and_periodic_spline(vb):
     # a periodic cubic spline through 48 points: (k h)^4 / 384-ish error, < 2e-3 for k <= 3
     assert_allclose(got, np.stack([np.cos(2 * x), np.sin(3 * x)], axis=1), rtol=0, atol=2e-3)
     assert got.shape == (501, 2)
+    # the equaliser works along time (the last axis), row by row
+    x2 = np.random.default_rng(4).normal(size=(3, 50))
+    assert_allclose(vb.foh_equalise(x2), np.stack([vb.foh_equalise(r) for r in x2]), rtol=1e-15)
 
 
 def test_campaign_sensors_are_the_manifests_and_the_recordings(vb):
