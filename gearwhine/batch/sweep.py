@@ -17,6 +17,9 @@ Metrics of a row (over the converged, stable speeds of the grid):
 ``ste_pp_max_um``       largest peak-to-peak loaded STE over the meshes (quasi-static), um
 ``load_sharing_factor`` ISO K_gamma: N x the largest planet's share of the load
 ``n_unconverged``, ``n_unstable``, ``n_modes``
+``n_unloaded_planets``  planets whose errors exceed the mesh deflection at the variant's torque:
+                        modelled without mesh springs (as ``gearwhine simulate`` does), each
+                        named with its clearance in ``notes``
 
 When the housing moves at rounding level (the lumped model's rigid ring under in-phase
 planets radiates nothing, see :func:`gearwhine.simulate.runup.housing_relative_level`), the
@@ -55,7 +58,8 @@ __all__ = [
 
 #: The metric columns of every row, in table order.
 METRICS = ("lw_mean_db", "lw_max_db", "dte_max_um", "critical_speed_rpm", "dte_rms_max_um",
-           "ste_pp_max_um", "load_sharing_factor", "n_unconverged", "n_unstable", "n_modes")
+           "ste_pp_max_um", "load_sharing_factor", "n_unconverged", "n_unstable", "n_modes",
+           "n_unloaded_planets")
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -230,14 +234,19 @@ def _compute(setup: SweepSetup, variant: Variant) -> dict[str, Any]:
     spec = setup.spec
     st = spec.settings
     gs = gearset_from_dict(variant_gearset_dict(spec, variant), source=spec.gearset_path)
-    exc = compute_excitation(gs)
-    share = np.asarray(exc.load_sharing, float)
-    if np.any(share <= 0):
-        idle = [int(i) for i in np.flatnonzero(share <= 0)]
-        raise GearwhineInputError(
-            f"planet(s) {idle} carry no load at {gs.output_torque_nm:g} N m (load sharing "
-            f"{np.round(share, 3).tolist()}; the errors exceed the mesh deflection): the "
-            "parametric model needs every mesh in contact")
+    from gearwhine.simulate.excitation import UnloadedPlanetWarning
+
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", UnloadedPlanetWarning)
+        exc = compute_excitation(gs)
+    # a planet whose errors exceed the mesh deflection is modelled without mesh springs (as
+    # `gearwhine simulate` does); the row says so instead of failing
+    notes = [" ".join(str(w.message).split()) for w in caught
+             if issubclass(w.category, UnloadedPlanetWarning)]
+    for w in caught:
+        if not issubclass(w.category, UnloadedPlanetWarning):
+            warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
+    n_unloaded = len(notes)
     if setup.modal is not None:
         _check_shared(setup, gs)
         modal = setup.modal
@@ -256,7 +265,6 @@ def _compute(setup: SweepSetup, variant: Variant) -> dict[str, Any]:
         raise RuntimeError(f"no converged, stable speed among the {speeds.size} speeds "
                            f"({int((~ru.converged).sum())} unconverged, "
                            f"{int((~ru.stable).sum())} unstable)")
-    notes = []
     dte = np.asarray(ru.dte, float)                       # (S, 2N, n_pos), m
     pp = (dte.max(axis=-1) - dte.min(axis=-1)) * 1e6      # (S, 2N), um
     rms = dte.std(axis=-1) * 1e6
@@ -269,7 +277,10 @@ def _compute(setup: SweepSetup, variant: Variant) -> dict[str, Any]:
         notes.append(f"Lw not computed: the radiating surface moves at rounding level "
                      f"({level[1]:.1e} of the mesh deflections; the lumped model's rigid ring "
                      "radiates nothing for this phasing, use model = \"full\")")
-    ste_pp = (exc.ste_m.max(axis=1) - exc.ste_m.min(axis=1)).max() * 1e6
+    # a separated mesh (unloaded planet) has no spring and no STE the chain uses
+    loaded = np.any(np.asarray(exc.k_mesh_n_per_m) != 0.0, axis=1)
+    ste = np.asarray(exc.ste_m)[loaded]
+    ste_pp = (ste.max(axis=1) - ste.min(axis=1)).max() * 1e6
     with np.errstate(divide="ignore"):
         lw_mean = (10.0 * math.log10(float(np.nanmean(10.0 ** (lw / 10.0))))
                    if np.isfinite(lw).any() else math.nan)
@@ -287,6 +298,7 @@ def _compute(setup: SweepSetup, variant: Variant) -> dict[str, Any]:
         "load_sharing_factor": float(exc.load_sharing_factor),
         "n_unconverged": float(n_bad_c), "n_unstable": float(n_bad_s),
         "n_modes": float(modal.n_modes),
+        "n_unloaded_planets": float(n_unloaded),
     }
     return {"metrics": metrics, "lw_db": lw, "dte_pp_um": pp_speed, "notes": "; ".join(notes)}
 

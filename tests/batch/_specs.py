@@ -14,9 +14,10 @@ model = "lumped"
 seed = 1
 [vary]
 "operating.output_torque_nm" = [80.0, 100.0]
-# planet 1's pin error, um: 0 (equal sharing), 1 (K_gamma ~ 1.5), 30 (planets 0 and 2
-# lose contact: a failing variant)
-"errors.planet_position_error_um[1]" = [0.0, 1.0, 30.0]
+# planet 1's pin error, um: 0 (equal sharing), 1 (K_gamma ~ 1.5), 2000 (a 2 mm "error", a
+# unit slip the gear set refuses: a failing variant; an unloaded planet is no failure, see
+# test_unloaded_planet_variant_is_a_row_with_a_note)
+"errors.planet_position_error_um[1]" = [0.0, 1.0, 2000.0]
 """
 
 

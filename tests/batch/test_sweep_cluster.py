@@ -74,7 +74,7 @@ def test_sweep_equals_in_process_then_resumes(tmp_path, spec_dir, spec, referenc
         _assert_same(stored.results[vid], ref)
     # the failing variants are rows with their message; the others completed
     errs = [r for r in stored.results.values() if r.status == "error"]
-    assert len(errs) == 2 and all("carry no load" in r.error for r in errs)
+    assert len(errs) == 2 and all("not small errors" in r.error for r in errs)
     assert sum(r.status == "ok" for r in stored.results.values()) == 4
     lines = csv.read_text().splitlines()
     assert lines[0].startswith("variant_id,operating.output_torque_nm,"
