@@ -37,6 +37,18 @@ def register(sub) -> None:
     p.add_argument("--tacho", help="tacho channel (default: the first of quantity 'tacho')")
     p.add_argument("--ppr", type=int, help="tacho pulses per revolution (default: the "
                    "channel's, else 1)")
+    p.add_argument("--track-order", type=float,
+                   help="no tacho: follow this sun order in --channel (e.g. the mesh order "
+                   "Zs Zr / (Zs + Zr) = 21.76 for the seed set); its per-frame confidence is "
+                   "logged on the timeline as /rpm_confidence")
+    p.add_argument("--rpm-range", help="LO,HI search range of --track-order, sun rpm")
+    p.add_argument("--frame-s", type=float,
+                   help="--track-order: analysis frame of the speed ridge, s (default 0.16 s, "
+                   "longer when needed to put 16 bins across --rpm-range)")
+    p.add_argument("--min-confidence", type=float, default=0.5,
+                   help="--track-order: leave out frames whose speed confidence (0-1) is "
+                   "below this (default 0.5)")
+    p.add_argument("--rpm", type=float, help="no tacho: constant sun speed, rpm")
     p.add_argument("--gearset", default=None, help="gear-set TOML or bundled name (default: "
                    "the simulation's, else the recording's metadata, else neufond2019)")
     p.add_argument("--max-freq-hz", type=float, default=10_000.0, help="top of the waterfalls")
@@ -107,6 +119,24 @@ def load_simulation_channels(sim_path: str, kinematics, options):
     return list(analyse_run(rec, kinematics, options=options).channels), None
 
 
+def _tacholess_speed(rec, args, kin):
+    """The sun speed without a tacho: --track-order (with its confidence) or --rpm."""
+    import argparse
+    import math
+
+    from gearwhine.commands.correlate import reference_speed
+
+    if not (math.isfinite(args.min_confidence) and 0 <= args.min_confidence <= 1):
+        raise ValueError(f"--min-confidence={args.min_confidence!r} must be in [0, 1]")
+    ns = argparse.Namespace(rpm=args.rpm, track_order=args.track_order,
+                            rpm_range=args.rpm_range, frame_s=args.frame_s,
+                            min_confidence=args.min_confidence, channel=args.channel,
+                            tacho=None, tacho_shaft="sun", reference="sun", ppr=None)
+    sp = reference_speed(rec, ns, kin)
+    print(f"review: speed: {sp.what}", file=sys.stderr)
+    return sp
+
+
 def _window_size(text: str) -> tuple[int, int]:
     """``"1920x1080"`` -> (1920, 1080); each side 200..8192 px."""
     try:
@@ -147,13 +177,34 @@ def _run(args) -> int:
     kin = kinematics_from_gearset(gs)
     opt = AnalysisOptions(max_freq_hz=args.max_freq_hz,
                           freq_resolution_hz=args.freq_resolution_hz)
+    speed = {}
+    sp = None
+    if args.track_order is not None or args.rpm is not None:
+        sp = _tacholess_speed(rec, args, kin)
+        if sp.confidence is not None and not (sp.confidence >= args.min_confidence).any():
+            from gearwhine.commands.correlate import check_trusted
+
+            check_trusted("review", 0, 0, 0, sp, args)      # one line, exit 2
+        speed = {"rpm": sp.rpm, "rpm_confidence": sp.confidence,
+                 "min_confidence": args.min_confidence}
+    elif args.rpm_range or args.frame_s is not None:
+        raise ValueError("--rpm-range and --frame-s go with --track-order")
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", UserWarning)
-        meas = analyse_run(rec, kin, channels=None, tacho=args.tacho,
+        named = None
+        if args.channel and args.channel in rec.channel_names and (
+                rec.channel(args.channel).quantity != "acceleration"):
+            named = [args.channel]       # a signal of unknown quantity, named on purpose
+        meas = analyse_run(rec, kin, channels=named, tacho=args.tacho,
                            pulses_per_rev=args.ppr, options=opt,
-                           progress=Progress("review: analysing"))
+                           progress=Progress("review: analysing"), **speed)
     channel = args.channel or meas.channels[0].name
     meas.channel(channel)  # named error if absent
+    if sp is not None and sp.confidence is not None:
+        from gearwhine.commands.correlate import check_trusted
+
+        wf = meas.channel(channel).waterfall
+        check_trusted("review", wf.rpm.size, wf.n_dropped, wf.n_frames, sp, args)
     comparison = None
     scores = {}
     if args.sim:

@@ -264,6 +264,9 @@ class RunAnalysis:
     channels : tuple of ChannelAnalysis
     metadata : mapping
         The recording's metadata.
+    rpm_confidence : ndarray, shape (n,), optional
+        Confidence 0..1 of a tacho-less speed at the trace points
+        (:func:`gearwhine.correlate.tacho.rpm_from_order`); None for a measured speed.
     """
 
     source: str
@@ -272,10 +275,18 @@ class RunAnalysis:
     kinematics: PlanetaryKinematics
     channels: tuple[ChannelAnalysis, ...]
     metadata: Mapping[str, Any] = field(default_factory=dict)
+    rpm_confidence: NDArray[np.float64] | None = None
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "time_s", _ro(self.time_s))
         object.__setattr__(self, "rpm", _ro(self.rpm))
+        if self.rpm_confidence is not None:
+            conf = _ro(self.rpm_confidence)
+            if conf.shape != self.time_s.shape:
+                raise GearwhineInputError(
+                    f"{self.source}: rpm_confidence has shape {conf.shape}, the trace "
+                    f"{self.time_s.shape}")
+            object.__setattr__(self, "rpm_confidence", conf)
         object.__setattr__(self, "metadata", MappingProxyType(dict(self.metadata)))
 
     def channel(self, name: str) -> ChannelAnalysis:
@@ -324,8 +335,11 @@ def analyse_run(
     pulses_per_rev: int | None = None,
     options: AnalysisOptions | None = None,
     progress: Callable[[int, int], None] | None = None,
+    rpm: ArrayLike | None = None,
+    rpm_confidence: ArrayLike | None = None,
+    min_confidence: float = 0.5,
 ) -> RunAnalysis:
-    """Analyse a run-up recording: rpm from the tacho, then each accelerometer.
+    """Analyse a run-up recording: rpm from the tacho (or given), then each accelerometer.
 
     Parameters
     ----------
@@ -334,13 +348,22 @@ def analyse_run(
     kinematics : PlanetaryKinematics
         Tooth counts and planet layout (``kinematics_from_gearset``).
     channels : sequence of str, optional
-        Accelerometers to analyse; default every channel of quantity ``"acceleration"``.
+        Channels to analyse (acceleration, or a signal of quantity ``"other"``/``"voltage"``
+        named on purpose); default every channel of quantity ``"acceleration"``.
     tacho : str, optional
         Tacho channel; default the first of quantity ``"tacho"``.
     pulses_per_rev : int, optional
         Default the tacho channel's ``pulses_per_rev`` (else 1).
     options : AnalysisOptions, optional
     progress : callable (done, total), optional
+    rpm : array_like, shape (n_samples,), optional
+        The sun speed sampled like the recording, rpm, instead of the tacho (e.g. a tacho-less
+        speed, :func:`gearwhine.correlate.tacho.rpm_from_order`, or a constant).
+    rpm_confidence : array_like, shape (n_samples,), optional
+        Per-sample confidence 0..1 of ``rpm``: waterfall and order-map frames below
+        ``min_confidence`` are dropped (their ``n_dropped``), and the trace keeps it.
+    min_confidence : float
+        Threshold for ``rpm_confidence`` (default 0.5).
 
     Returns
     -------
@@ -358,14 +381,29 @@ def analyse_run(
     opt = options or AnalysisOptions()
     src = recording.source or "recording"
     fs = recording.sample_rate_hz
-    tch = _tacho_channel(recording, tacho)
-    ppr = int(pulses_per_rev or tch.pulses_per_rev or 1)
-    prof = rpm_from_tacho(tch.data, fs, pulses_per_rev=ppr)
-    rpm = np.asarray(prof.rpm)
+    conf = None
+    if rpm is None:
+        if rpm_confidence is not None:
+            raise GearwhineInputError(f"{src}: rpm_confidence needs the rpm it belongs to")
+        tch = _tacho_channel(recording, tacho)
+        ppr = int(pulses_per_rev or tch.pulses_per_rev or 1)
+        rpm = np.asarray(rpm_from_tacho(tch.data, fs, pulses_per_rev=ppr).rpm)
+    else:
+        rpm = np.asarray(rpm, dtype=np.float64)
+        if rpm.shape != (recording.n_samples,):
+            raise GearwhineInputError(f"{src}: rpm has shape {rpm.shape}; the recording has "
+                                      f"{recording.n_samples} samples")
+        if rpm_confidence is not None:
+            conf = np.asarray(rpm_confidence, dtype=np.float64)
+            if conf.shape != rpm.shape:
+                raise GearwhineInputError(f"{src}: rpm_confidence has shape {conf.shape}, "
+                                          f"rpm {rpm.shape}")
+    trust = {} if conf is None else {"confidence": conf, "min_confidence": min_confidence}
     names = list(channels) if channels else [c.name for c in recording.channels_of("acceleration")]
     if not names:
         raise GearwhineInputError(
-            f"{src}: no acceleration channel; channels are {list(recording.channel_names)}"
+            f"{src}: no acceleration channel; channels are {list(recording.channel_names)} "
+            "(name the signal to analyse, e.g. --channel NAME)"
         )
     orders, labels = mesh_order_labels(kinematics, opt.harmonics)
     rpm_c = np.asarray(kinematics.convert_rpm(rpm, "sun", "carrier"))
@@ -373,12 +411,15 @@ def analyse_run(
     out = []
     for i, name in enumerate(names):
         ch = recording.channel(name)
-        if ch.quantity != "acceleration":
+        # a channel named explicitly may be of unknown quantity (a MAT file's "other", a raw
+        # voltage); never a speed channel
+        if ch.quantity not in ("acceleration", "other", "voltage") or (
+                ch.quantity != "acceleration" and not channels):
             raise GearwhineInputError(f"{src}: channel {name!r} is {ch.quantity}, not "
                                       "acceleration")
         x = ch.data
         wf = rpm_frequency_map(x, fs, rpm, freq_resolution_hz=opt.freq_resolution_hz,
-                               max_freq_hz=opt.max_freq_hz, rpm_step=opt.rpm_step)
+                               max_freq_hz=opt.max_freq_hz, rpm_step=opt.rpm_step, **trust)
         cuts = order_cuts(wf, orders, labels=labels, bandwidth=opt.cut_band_hz,
                           bandwidth_unit="hz")
         floor = noise_floor_cuts(wf, cuts)
@@ -389,7 +430,7 @@ def analyse_run(
                 with warnings.catch_warnings():
                     warnings.simplefilter("ignore")
                     om = order_map(x, fs, rpm_c, order_resolution=opt.carrier_order_resolution,
-                                   max_order=top_family + 2.0)
+                                   max_order=top_family + 2.0, **trust)
                 fams = [sideband_family(om, kinematics, reference="carrier", harmonic=h,
                                         n_max=opt.n_sidebands)
                         for h in opt.sideband_harmonics]
@@ -404,7 +445,8 @@ def analyse_run(
     step = max(1, rpm.size // opt.rpm_trace_points)
     t = np.arange(rpm.size) / fs
     return RunAnalysis(source=src, time_s=t[::step], rpm=rpm[::step], kinematics=kinematics,
-                       channels=tuple(out), metadata=dict(recording.metadata))
+                       channels=tuple(out), metadata=dict(recording.metadata),
+                       rpm_confidence=None if conf is None else conf[::step])
 
 
 def spread_lines_to_bins(

@@ -227,3 +227,66 @@ def test_review_screenshot_in_the_real_viewer(rec_path, sim_path, tmp_path):
     hue = np.degrees(np.arctan2(np.sqrt(3) * (f[:, 1] - f[:, 2]),
                                 2 * f[:, 0] - f[:, 1] - f[:, 2])) % 360
     assert ((hue > 18) & (hue < 38) & (sat > 0.6) & (mx > 0.3)).mean() > 5e-4
+
+
+def _without_tacho(rec, scale_after_s=None):
+    """The recording without its tacho; optionally the accelerometers faded to noise after
+    ``scale_after_s`` (the mesh line lost: the tacho-less speed cannot be trusted there)."""
+    import dataclasses
+
+    rng = np.random.default_rng(11)
+    chans = []
+    for c in rec.channels:
+        if c.quantity == "tacho":
+            continue
+        if scale_after_s is not None:
+            t = np.arange(c.data.size) / rec.sample_rate_hz
+            lost = 1e-3 * c.data + rng.normal(0.0, 0.05, c.data.size)
+            c = dataclasses.replace(c, data=np.where(t < scale_after_s, c.data, lost))
+        chans.append(c)
+    return dataclasses.replace(rec, channels=tuple(chans))
+
+
+def test_review_without_a_tacho_logs_the_speed_confidence(tmp_path, runup_factory, capsys):
+    p = tmp_path / "notacho.h5"
+    # 600 -> 3000 rpm over 8 s; the mesh lines vanish into the noise after 5 s (2100 rpm)
+    write_recording(p, _without_tacho(runup_factory(noise=0.05), scale_after_s=5.0))
+    out = tmp_path / "nt.rrd"
+    assert main(["review", str(p), "--rrd", str(out), "--track-order", "21.6",
+                 "--rpm-range", "400,3200", "--frame-s", "0.25"]) == 0
+    err = capsys.readouterr().err
+    assert "speed: tacho-less (order 21.6" in err
+    warn = [ln for ln in err.splitlines() if "dropped" in ln]
+    assert len(warn) == 1 and "below 0.5" in warn[0], err
+    rpm, conf = [], []
+    for ent, _static, cols in S.chunks(out):
+        if ent == "/rpm_confidence" and "Scalars:scalars" in cols and "time" in cols:
+            conf += [v[0] for v in cols["Scalars:scalars"].to_pylist()]
+        if ent == "/rpm" and "Scalars:scalars" in cols and "time" in cols:
+            rpm += [v[0] for v in cols["Scalars:scalars"].to_pylist()]
+    conf, rpm = np.asarray(conf), np.asarray(rpm)
+    assert conf.size > 50 and np.all((conf >= 0) & (conf <= 1))
+    # trusted while the line is there (t < 5 s), not after: both halves are on the timeline
+    n = conf.size
+    assert np.median(conf[: int(0.55 * n)]) > 0.9 and np.median(conf[int(0.7 * n):]) < 0.5
+    # the trusted speed is the ramp's: 600 + 300 t rpm, within 1 % where trusted
+    t = np.linspace(0.0, 8.0, rpm.size, endpoint=False)
+    ok = np.interp(t, np.linspace(0.0, 8.0, n, endpoint=False), conf) > 0.9
+    assert ok.sum() > 0.4 * rpm.size
+    assert np.max(np.abs(rpm[ok] / (600 + 300 * t[ok]) - 1)) < 0.01
+    assert any(v["origin"] == "/rpm_confidence" for v in S.views(out))
+
+
+def test_review_refuses_a_tacholess_speed_it_cannot_trust(tmp_path, runup_factory, capsys):
+    p = tmp_path / "weak.h5"
+    write_recording(p, _without_tacho(runup_factory(noise=0.05), scale_after_s=0.0))
+    out = tmp_path / "w.rrd"
+    assert main(["review", str(p), "--rrd", str(out), "--track-order", "21.6",
+                 "--rpm-range", "400,3200"]) == 2
+    err = [ln for ln in capsys.readouterr().err.splitlines() if "error" in ln]
+    assert len(err) == 1 and "order 21.6" in err[0] and "ridge SNR" in err[0], err
+    assert not out.exists()
+    # and a tacho-less recording without --track-order/--rpm: one line naming the way out
+    assert main(["review", str(p), "--rrd", str(out)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "no tacho channel" in err[0] and not out.exists(), err
