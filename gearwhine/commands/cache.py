@@ -30,6 +30,11 @@ def register(sub) -> None:
     clear.add_argument("--kind", default=None,
                        help="only this kind of result (e.g. modal, excitation)")
     clear.set_defaults(func=_clear)
+    prune = actions.add_parser("prune", help="remove the least recently used entries down to "
+                               "a size (every write does this at $GEARWHINE_CACHE_MAX_MB)")
+    prune.add_argument("--max-mb", type=float, default=None,
+                       help="size to keep, MB (default $GEARWHINE_CACHE_MAX_MB, else 2000)")
+    prune.set_defaults(func=_prune)
     p.set_defaults(func=_usage, _parser=p)
 
 
@@ -58,6 +63,9 @@ def _info(args) -> int:
     print(f"{d['entries']} entries, {_size(d['bytes'])}")
     for kind, v in sorted(d["kinds"].items()):
         print(f"  {kind:<12} {v['entries']:4d} entries  {_size(v['bytes']):>9}")
+    lim = d.get("max_bytes")
+    print(f"size limit: {_size(lim) if lim else 'none'} ($GEARWHINE_CACHE_MAX_MB; least "
+          "recently used entries go first)")
     if d["temporary_files"]:
         print(f"{d['temporary_files']} temporary files of interrupted writes "
               "(removed by 'gearwhine cache clear')")
@@ -71,4 +79,27 @@ def _clear(args) -> int:
     n = clear(args.dir, kind=args.kind)
     what = f"{args.kind} entries" if args.kind else "entries"
     print(f"cache: removed {n} {what} from {root}")
+    return 0
+
+
+def _prune(args) -> int:
+    import math
+
+    from gearwhine.errors import GearwhineInputError
+    from gearwhine.io.cache import cache_info, max_cache_bytes, prune
+
+    if args.max_mb is None:
+        limit = max_cache_bytes()
+        if limit is None:
+            print("cache: no size limit ($GEARWHINE_CACHE_MAX_MB=0); nothing pruned")
+            return 0
+    else:
+        if not (math.isfinite(args.max_mb) and args.max_mb >= 0):
+            raise GearwhineInputError(f"--max-mb={args.max_mb!r} must be >= 0")
+        limit = int(args.max_mb * 1e6)
+    root = cache_info(args.dir)["root"]
+    n, freed = prune(args.dir, max_bytes=limit)
+    left = cache_info(args.dir)["bytes"]
+    print(f"cache: removed {n} entries ({_size(freed)}) from {root}; {_size(left)} left "
+          f"(limit {_size(limit)})")
     return 0

@@ -20,6 +20,11 @@ matches it. A run killed mid-write therefore leaves at most a temporary file (ig
 removed by :func:`clear`), and a corrupted payload is detected by its hash, removed and
 rebuilt (with a warning).
 
+Size: after every write the cache is pruned to ``$GEARWHINE_CACHE_MAX_MB`` megabytes (default
+2000; ``0`` disables the limit), least recently used first (a hit refreshes its entry's
+manifest time), never removing the entry just written. ``gearwhine cache prune [--max-mb N]``
+does the same by hand. The seed set's entries are ~1-50 MB each (the FE modal basis largest).
+
 Public API
 ----------
 CACHE_ENV           the environment variable naming the cache folder
@@ -29,6 +34,8 @@ fingerprint         a canonical, hashable description of a value (dataclasses, a
 get_or_compute      the one call: read a valid entry, or compute, store and return
 cache_info          entries and bytes per kind
 clear               remove entries (all, or one kind)
+prune               remove the least recently used entries down to a size limit
+max_cache_bytes     the size limit: ``$GEARWHINE_CACHE_MAX_MB`` (default 2000 MB)
 CacheEvent          what :func:`get_or_compute` did (hit, miss, rebuilt, disabled)
 cached_excitation   :func:`gearwhine.simulate.excitation.compute_excitation` through the cache
 cached_modal_basis  :func:`gearwhine.simulate.modal.build_modal_basis` through the cache
@@ -64,12 +71,18 @@ __all__ = [
     "default_cache_dir",
     "fingerprint",
     "get_or_compute",
+    "max_cache_bytes",
+    "prune",
 ]
 
 T = TypeVar("T")
 
 #: Environment variable naming the cache folder.
 CACHE_ENV = "GEARWHINE_CACHE"
+#: Environment variable of the size limit, MB (0: no limit).
+CACHE_MAX_ENV = "GEARWHINE_CACHE_MAX_MB"
+#: Default size limit, MB.
+DEFAULT_MAX_MB = 2000.0
 #: Layout version of the entries (part of every key).
 LAYOUT_VERSION = 1
 _TMP_MARK = ".tmp-"
@@ -302,6 +315,10 @@ def get_or_compute(
                               stacklevel=2)
             else:
                 _replay_warnings(manifest)
+                try:
+                    os.utime(manifest)         # recently used: pruned last
+                except OSError:
+                    pass
                 tell("hit", payload)
                 return value
         else:
@@ -334,8 +351,88 @@ def get_or_compute(
     except OSError as exc:
         # an unwritable cache must not cost the user the result
         warnings.warn(f"could not write the cache entry in {folder} ({exc})", stacklevel=2)
+    else:
+        base = Path(root) if root is not None else default_cache_dir()
+        try:
+            limit = max_cache_bytes()
+            if limit is not None:
+                prune(base, max_bytes=limit, keep=(payload,))
+        except OSError as exc:
+            warnings.warn(f"could not prune the cache in {base} ({exc})", stacklevel=2)
     tell(status, payload)
     return value
+
+
+def max_cache_bytes() -> int | None:
+    """The cache size limit in bytes from ``$GEARWHINE_CACHE_MAX_MB`` (default 2000 MB), or
+    None when it is 0 (no limit).
+
+    Raises
+    ------
+    GearwhineInputError
+        When the variable is not a number >= 0.
+    """
+    text = os.environ.get(CACHE_MAX_ENV, "").strip()
+    try:
+        mb = float(text) if text else DEFAULT_MAX_MB
+    except ValueError:
+        mb = math.nan
+    if not (math.isfinite(mb) and mb >= 0):
+        raise GearwhineInputError(f"${CACHE_MAX_ENV}={text!r} must be a size in MB >= 0 "
+                                  "(0: no limit)")
+    return None if mb == 0 else int(mb * 1e6)
+
+
+def prune(root: str | Path | None = None, *, max_bytes: int,
+          keep: tuple[Path, ...] = ()) -> tuple[int, int]:
+    """Remove the least recently used entries until the cache holds at most ``max_bytes``.
+
+    Parameters
+    ----------
+    root : path, optional
+        Default :func:`default_cache_dir`.
+    max_bytes : int
+        Size limit (payloads + manifests + gear-sector files), bytes, >= 0.
+    keep : tuple of path
+        Payloads never removed (the entry just written).
+
+    Returns
+    -------
+    (int, int)
+        Entries removed, bytes freed.
+    """
+    if not max_bytes >= 0:
+        raise GearwhineInputError(f"max_bytes={max_bytes!r} must be >= 0")
+    base = Path(root) if root is not None else default_cache_dir()
+    keep_set = {Path(k).resolve() for k in keep}
+    items = []                                  # (last use, bytes, payload, manifest or None)
+    for _kind, payload, man in _entries(base):
+        try:
+            size = (payload.stat().st_size if payload.is_file() else 0) + man.stat().st_size
+            items.append((man.stat().st_mtime, size, payload, man))
+        except OSError:                         # removed meanwhile by another process
+            continue
+    for f in _sector_files(base):
+        try:
+            st = f.stat()
+        except OSError:
+            continue
+        items.append((st.st_mtime, st.st_size, f, None))
+    total = sum(it[1] for it in items)
+    n = freed = 0
+    for _t, size, payload, man in sorted(items, key=lambda it: it[0]):
+        if total <= max_bytes:
+            break
+        if payload.resolve() in keep_set:
+            continue
+        if man is None:
+            payload.unlink(missing_ok=True)
+        else:
+            _remove_entry(payload)
+        total -= size
+        freed += size
+        n += 1
+    return n, freed
 
 
 def _compute_recording_warnings(compute: Callable[[], T]) -> tuple[T, list[dict[str, str]]]:
@@ -419,7 +516,7 @@ def cache_info(root: str | Path | None = None) -> dict[str, Any]:
     -------
     dict
         ``{"root": str, "kinds": {kind: {"entries": n, "bytes": b}}, "entries": n,
-        "bytes": b, "temporary_files": n}``.
+        "bytes": b, "temporary_files": n, "max_bytes": limit or None}``.
     """
     base = Path(root) if root is not None else default_cache_dir()
     kinds: dict[str, dict[str, int]] = {}
@@ -432,7 +529,11 @@ def cache_info(root: str | Path | None = None) -> dict[str, Any]:
         d["entries"] += 1
         d["bytes"] += f.stat().st_size
     n_tmp = sum(1 for p in base.rglob(f"*{_TMP_MARK}*")) if base.is_dir() else 0
-    return {"root": str(base), "kinds": kinds,
+    try:
+        limit = max_cache_bytes()
+    except GearwhineInputError:
+        limit = None
+    return {"root": str(base), "kinds": kinds, "max_bytes": limit,
             "entries": sum(d["entries"] for d in kinds.values()),
             "bytes": sum(d["bytes"] for d in kinds.values()), "temporary_files": n_tmp}
 

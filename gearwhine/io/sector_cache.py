@@ -50,9 +50,15 @@ def sector_cache(folder: str | Path | None = None
         if path.is_file():
             try:
                 with np.load(path, allow_pickle=False) as z:
-                    return SectorInfluence.from_arrays({k: z[k] for k in z.files})
+                    infl = SectorInfluence.from_arrays({k: z[k] for k in z.files})
             except (OSError, ValueError, KeyError):
                 pass                                    # damaged: recompute and replace
+            else:
+                try:
+                    os.utime(path)                      # recently used (gearwhine cache prune)
+                except OSError:
+                    pass
+                return infl
         infl = sector_influence(spec)
         tmp = None
         try:

@@ -198,3 +198,36 @@ def test_sector_influence_files_live_in_the_shared_cache(monkeypatch, tmp_path):
     assert info["kinds"]["sector"] == {"entries": 1, "bytes": 10}
     assert cache.clear(kind="sector") == 1
     assert not (d / f"{key}.npz").exists() and (d / "notes.npz").exists()
+
+
+def test_cache_is_pruned_least_recently_used_first(tmp_path, monkeypatch, capsys):
+    kw = dict(root=tmp_path, **_npz_codec())
+    monkeypatch.setenv(cache.CACHE_MAX_ENV, "0")          # no limit while filling
+    for k in range(4):
+        cache.get_or_compute("test", {"k": k}, lambda: np.zeros(12_500), **kw)  # ~100 kB
+    mans = {json.loads(m.read_text())["parts"]["k"]: m
+            for m in (tmp_path / "test").glob("??/*.json")}
+    for k, m in mans.items():
+        os.utime(m, (1_000_000 + k, 1_000_000 + k))        # k = 0 oldest ... 3 newest
+    one = cache.cache_info(tmp_path)["bytes"] / 4
+    # a hit makes entry 0 the most recently used
+    ev: list = []
+    cache.get_or_compute("test", {"k": 0}, lambda: None, on_event=ev.append, **kw)
+    assert ev[0].status == "hit"
+    # a fifth write with room for three entries: the two least recently used (1, 2) go,
+    # the hit one (0), the newest (3) and the one just written (4) stay
+    monkeypatch.setenv(cache.CACHE_MAX_ENV, f"{3.5 * one / 1e6}")
+    cache.get_or_compute("test", {"k": 4}, lambda: np.zeros(12_500), **kw)
+    left = sorted(json.loads(m.read_text())["parts"]["k"]
+                  for m in (tmp_path / "test").glob("??/*.json"))
+    assert left == [0, 3, 4]
+    assert cache.cache_info(tmp_path)["bytes"] <= 3.5 * one
+    # by hand: down to one entry (the oldest go), then a bad limit is one line, exit 2
+    assert main(["cache", "--dir", str(tmp_path), "prune", "--max-mb",
+                 f"{1.5 * one / 1e6}"]) == 0
+    assert "removed 2 entries" in capsys.readouterr().out
+    assert cache.cache_info(tmp_path)["entries"] == 1
+    assert main(["cache", "--dir", str(tmp_path), "prune", "--max-mb", "-1"]) == 2
+    monkeypatch.setenv(cache.CACHE_MAX_ENV, "lots")
+    with pytest.raises(GearwhineInputError, match="GEARWHINE_CACHE_MAX_MB"):
+        cache.max_cache_bytes()
