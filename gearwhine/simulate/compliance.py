@@ -308,6 +308,11 @@ class MeshCompliance:
         Weber's h of each gear.
     materials : (Material, Material)
     coupling_length_m : float
+    structural_m2_per_n : ndarray (2, n_grid) or None
+        If given, each gear's structural tooth compliance used by the contact model instead of
+        the analytical bending + shear + axial + foundation sum: the sector FE's loaded-tooth
+        compliance at Weber's reference point (:mod:`gearwhine.simulate.sector`,
+        ``body_coupling = "sector"``). The analytical terms stay available in their fields.
     """
 
     kind: str
@@ -320,17 +325,24 @@ class MeshCompliance:
     hertz_half_thickness_m: NDArray[np.float64]
     materials: tuple[Material, Material]
     coupling_length_m: float
+    structural_m2_per_n: NDArray[np.float64] | None = None
 
     def __post_init__(self) -> None:
         for name in ("roll_m", "bending_m2_per_n", "shear_m2_per_n", "axial_m2_per_n",
-                     "foundation_m2_per_n", "curvature_radius_m", "hertz_half_thickness_m"):
+                     "foundation_m2_per_n", "curvature_radius_m", "hertz_half_thickness_m",
+                     "structural_m2_per_n"):
+            if getattr(self, name) is None:
+                continue
             a = np.array(getattr(self, name), dtype=float)
             a.setflags(write=False)
             object.__setattr__(self, name, a)
 
     @property
     def tooth_table_m2_per_n(self) -> NDArray[np.float64]:
-        """(2, n_grid): bending + shear + axial + foundation of each gear."""
+        """(2, n_grid): structural tooth compliance of each gear: ``structural_m2_per_n`` if
+        given (sector FE), else bending + shear + axial + foundation (analytical)."""
+        if self.structural_m2_per_n is not None:
+            return self.structural_m2_per_n
         return (self.bending_m2_per_n + self.shear_m2_per_n + self.axial_m2_per_n
                 + self.foundation_m2_per_n)
 

@@ -42,6 +42,7 @@ Compliances of extended nodes are those of the nearest end of the path (tip load
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass, field
 
@@ -228,6 +229,10 @@ def build_contact_model(
         from gearwhine.simulate.sector import mesh_body_coupling
 
         body = mesh_body_coupling(gs, geo, body_influence)
+        # the loaded tooth's own structural compliance from the same FE, at Weber's reference
+        # point (sector.py); Weber's Hertz term stays the local part
+        comp = tuple(dataclasses.replace(c, structural_m2_per_n=bc.self_compliance(c.roll_m))
+                     for c, bc in zip(comp, body, strict=True))
     return ContactModel(
         gearset=gs, geometry=geo, compliance=comp, n_planets=gs.n_planets, n_slices=ns,
         n_pairs=n_pairs, slice_z_m=z, slice_width_m=dz,

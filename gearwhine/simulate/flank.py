@@ -338,12 +338,11 @@ def _profile_end_radius(g: GearGeometry, gear: Gear) -> float:
 
 
 def _profile_start_radius(g: GearGeometry, active_start_roll: float) -> float:
-    """Radius where the sampled profile starts: a little below the active-profile start (the
-    flank is real down to the form circle), never below the form circle."""
-    r_act = math.hypot(g.base_radius_m, active_start_roll)
-    if g.internal:
-        return min(r_act + 0.5 * (g.form_radius_m - r_act), g.form_radius_m)
-    return max(r_act - 0.5 * (r_act - g.form_radius_m), g.form_radius_m)
+    """Radius where the sampled profile starts: the form circle (the flank is a real involute
+    down to it, below the active-profile start, and a loaded tip edge of the mate slides on
+    it beyond the path; stopping short of it made the gap jump where a loaded tip edge reached
+    the sampled end, e.g. 0.29 -> 0.71 um at 0.26 mm beyond the planet-ring path)."""
+    return g.form_radius_m
 
 
 _MEMO: dict = {}

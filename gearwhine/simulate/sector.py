@@ -21,10 +21,22 @@ own normal is recorded:
 
 Tooth d is the one whose flank crosses a fixed line of action one base pitch further out (in
 this gear's roll length) per unit d. Maxwell-Betti reciprocity gives w[d, i, j] = w[-d, j, i]
-(the stored table is symmetrised to rounding). Only the inter-tooth terms (d != 0) are used by
-the contact model: the self-compliance of the loaded tooth stays the validated analytical one
-(the FE value at a point load is mesh dependent: the log-singular local term is Weber's Hertz),
-so the coupling adds what the analytical model lacks without counting anything twice.
+(the stored table is symmetrised to rounding). The contact model uses them for d != 0.
+
+**The loaded tooth's own compliance (d = 0)** is taken from the same FE, the way Vedmar &
+Andersson combine FE with local contact, and exactly as Weber (1949) splits a tooth's
+deflection: the FE displacement at the flank node under the point load is log-singular and mesh
+dependent, so it is measured instead at **Weber's reference point**, where the load line of the
+flank point crosses the tooth centre line, at the distance h from the surface that Weber's
+Hertz formula uses (:func:`gearwhine.simulate.compliance.hertz_compliance_weber`):
+
+    c_self(rho_j) = n_j . u(P_j + h_j n_j) / F_n(P_j)                     (m^2/N per unit width)
+
+There the displacement is regular and mesh independent (bending, shear, fillet and body of the
+actual tooth and gear, under the actual boundary conditions); Weber's term adds the local
+approach of the surface to that point, so nothing is counted twice. This replaces the
+analytical potential-energy + Sainsot sum of :mod:`gearwhine.simulate.compliance` when
+``body_coupling = "sector"``; ``"none"`` keeps the analytical model unchanged.
 
 **Across the face width** a body deformation is smooth: the inter-tooth term of slices s, t is
 w_d(rho_s, rho_t) G[s, t] with G the Pasternak spreading matrix of unit compliance and the
@@ -45,7 +57,7 @@ from collections.abc import Callable
 from dataclasses import astuple, dataclass
 
 import numpy as np
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 
 from gearwhine.simulate.compliance import pasternak_compliance
 from gearwhine.simulate.gearset import GearSet
@@ -62,7 +74,7 @@ __all__ = [
     "BodyCoupling",
 ]
 
-_VERSION = 1
+_VERSION = 2        # 2: d = 0 self term at Weber's point; flank rows from the form circle
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -140,6 +152,12 @@ class SectorInfluence:
         width at (tooth 0, roll_j), m^2/N.
     body_length_m : float
         Decay length of the body coupling across the face width, m.
+    self_compliance_m2_per_n : ndarray (n_r,)
+        The loaded tooth's structural compliance at roll_i, measured at Weber's reference
+        point (module docstring), m^2/N.
+    weber_depth_m : ndarray (n_r,)
+        Weber's h of each flank node: distance from the surface to the tooth centre line along
+        the load line, m.
     n_dof : int
         Size of the FE model (diagnostic).
     """
@@ -148,10 +166,13 @@ class SectorInfluence:
     offsets: NDArray[np.int64]
     compliance_m2_per_n: NDArray[np.float64]
     body_length_m: float
+    self_compliance_m2_per_n: NDArray[np.float64]
+    weber_depth_m: NDArray[np.float64]
     n_dof: int = 0
 
     def __post_init__(self) -> None:
-        for name in ("roll_m", "offsets", "compliance_m2_per_n"):
+        for name in ("roll_m", "offsets", "compliance_m2_per_n", "self_compliance_m2_per_n",
+                     "weber_depth_m"):
             a = np.array(getattr(self, name))
             a.setflags(write=False)
             object.__setattr__(self, name, a)
@@ -161,6 +182,8 @@ class SectorInfluence:
         return {"roll_m": np.asarray(self.roll_m), "offsets": np.asarray(self.offsets),
                 "compliance_m2_per_n": np.asarray(self.compliance_m2_per_n),
                 "body_length_m": np.asarray(self.body_length_m),
+                "self_compliance_m2_per_n": np.asarray(self.self_compliance_m2_per_n),
+                "weber_depth_m": np.asarray(self.weber_depth_m),
                 "n_dof": np.asarray(self.n_dof)}
 
     @classmethod
@@ -169,7 +192,16 @@ class SectorInfluence:
         return cls(roll_m=np.asarray(a["roll_m"], dtype=float),
                    offsets=np.asarray(a["offsets"], dtype=np.int64),
                    compliance_m2_per_n=np.asarray(a["compliance_m2_per_n"], dtype=float),
-                   body_length_m=float(a["body_length_m"]), n_dof=int(a["n_dof"]))
+                   body_length_m=float(a["body_length_m"]),
+                   self_compliance_m2_per_n=np.asarray(a["self_compliance_m2_per_n"],
+                                                       dtype=float),
+                   weber_depth_m=np.asarray(a["weber_depth_m"], dtype=float),
+                   n_dof=int(a["n_dof"]))
+
+    def self_compliance(self, roll_m: ArrayLike) -> NDArray:
+        """c_self at roll lengths (linear in the table, clamped at its ends), m^2/N."""
+        return np.interp(np.asarray(roll_m, dtype=float), self.roll_m,
+                         self.self_compliance_m2_per_n)
 
     def coupling(self, d: int, roll_meas_m: NDArray, roll_load_m: NDArray) -> NDArray:
         """w_d at (measure, load) roll lengths, bilinear in the table (clamped at its ends)."""
@@ -269,7 +301,8 @@ def sector_mesh(spec: SectorSpec):
         tris.append(np.stack([a.ravel(), c.ravel(), e.ravel()]))
         # loaded flank: theta_c - psi for external teeth, theta_c + psi for the ring
         col = nc if g.internal else 0
-        flank_local.append(idx[nb + n_fil + 1:, col])
+        # (from the form circle, the last fillet row, where the blend has reached the flank)
+        flank_local.append(idx[nb + n_fil:, col])
         base += n_row * (nc + 1)
     p = np.concatenate(pts, axis=1)
     tt = np.concatenate(tris, axis=1)
@@ -280,7 +313,7 @@ def sector_mesh(spec: SectorSpec):
     p = p[:, first]
     tt = inv[tt]
     flank = inv[np.array(flank_local)]
-    flank_roll = rho
+    flank_roll = np.concatenate([[rho_ff], rho])
     if flank_roll[0] > flank_roll[-1]:             # the ring's rows run from root to tip
         flank, flank_roll = flank[:, ::-1], flank_roll[::-1]
     # orientation: counter-clockwise triangles
@@ -346,18 +379,32 @@ def sector_influence(spec: SectorSpec) -> SectorInfluence:
     -------
     SectorInfluence
     """
-    roll, w, n_dof = sector_fe_raw(spec)
+    roll, w, n_dof, c_self, depth = sector_fe_raw(spec)
     n_o = w.shape[0]
     # Maxwell-Betti with the sector's cyclic symmetry: w[d, i, j] = w[-d, j, i]; the clamped
     # cut faces break it slightly for the outer teeth (a test bounds it); symmetrise
     w = 0.5 * (w + np.transpose(w[::-1], (0, 2, 1)))
     rim = abs(spec.root_radius_m - spec.body_radius_m)
     return SectorInfluence(roll_m=roll, offsets=np.arange(-(n_o // 2), n_o // 2 + 1),
-                           compliance_m2_per_n=w, body_length_m=float(rim), n_dof=n_dof)
+                           compliance_m2_per_n=w, body_length_m=float(rim),
+                           self_compliance_m2_per_n=c_self, weber_depth_m=depth, n_dof=n_dof)
 
 
-def sector_fe_raw(spec: SectorSpec) -> tuple[NDArray, NDArray, int]:
-    """The sector FE solve itself: (flank roll lengths, raw w[d, i, j], number of dofs)."""
+def sector_fe_raw(spec: SectorSpec) -> tuple[NDArray, NDArray, int, NDArray, NDArray]:
+    """The sector FE solve itself.
+
+    Returns
+    -------
+    roll : ndarray (n_r,)
+        Flank roll lengths, m.
+    w : ndarray (n_o, n_r, n_r)
+        Raw (unsymmetrised) w[d, i, j], m^2/N.
+    n_dof : int
+    self_ref : ndarray (n_r,)
+        Loaded tooth's compliance at Weber's reference point of each flank node, m^2/N.
+    depth : ndarray (n_r,)
+        Weber's h of each flank node, m.
+    """
     from scipy.sparse.linalg import splu
     from skfem import Basis, ElementTriP2, ElementVector, MeshTri, asm
     from skfem.models.elasticity import lame_parameters, linear_elasticity
@@ -391,7 +438,18 @@ def sector_fe_raw(spec: SectorSpec) -> tuple[NDArray, NDArray, int]:
         ux = u[nd[0, flank[d]]]
         uy = u[nd[1, flank[d]]]
         w[d] = nrm[0, d][:, None] * ux + nrm[1, d][:, None] * uy
-    return roll, w, int(basis.N)
+    # the loaded tooth's own structural compliance at Weber's reference point: where the load
+    # line of the flank point j crosses the tooth centre line (the x axis, theta = 0), at the
+    # distance h_j from the surface (Weber's h); the displacement there is regular
+    q = p[:, flank[centre]]                                   # (2, n_r) load points
+    n0 = nrm[:, centre]                                       # (2, n_r) into the tooth
+    depth = -q[1] / n0[1]
+    ref = q + depth[None, :] * n0
+    probe = basis.probes(ref).tocsr()                         # rows: ux(all), uy(all)
+    ur = probe @ u                                            # (2 n_r, n_r)
+    self_ref = n0[0] * ur[np.arange(n_r), np.arange(n_r)] \
+        + n0[1] * ur[n_r + np.arange(n_r), np.arange(n_r)]
+    return roll, w, int(basis.N), self_ref, depth
 
 
 @dataclass(frozen=True, slots=True, kw_only=True)
@@ -403,6 +461,13 @@ class BodyCoupling:
     influences: tuple[SectorInfluence, SectorInfluence]
     roll_of: tuple[Callable, Callable]
     offset_sign: tuple[int, int]
+
+    def self_compliance(self, roll_m: ArrayLike) -> NDArray:
+        """FE structural compliance (d = 0, at Weber's point) of both gears at planet roll
+        lengths, shape (2,) + roll.shape, m^2/N."""
+        x = np.asarray(roll_m, dtype=float)
+        return np.stack([infl.self_compliance(roll_of(x))
+                         for infl, roll_of in zip(self.influences, self.roll_of, strict=True)])
 
     def blocks(self, roll_m: NDArray, in_path: NDArray, dz_m: float, face_width_m: float
                ) -> NDArray:

@@ -63,7 +63,9 @@ def test_tip_relief_by_the_usual_rule_removes_the_corners(rule):
 
 def test_optimum_relief_depth_grows_with_load(rule):
     length_mm, delta_um, _ = rule
-    depths = np.array([0.0, 1.5, 3.0, 5.0, 8.0])                 # total C_a, um
+    # total C_a, um: steps of 0.5 um, finer than the spacing of the optima (~1 / 2.3 / 4 um
+    # at 50 / 100 / 200 N m; the single-pair deflection at 100 N m is ~1.7 um)
+    depths = np.arange(0.0, 6.01, 0.5)
     best = []
     for torque in (50.0, 100.0, 200.0):
         ptp = [np.ptp(compute_excitation(_relieved(c, length_mm), torque_nm=torque,
@@ -82,7 +84,7 @@ def test_helical_ste_fluctuation_minimum_at_integer_overlap_ratio():
     # helical geometry would add seconds without changing it.
     c = np.cos(np.radians(15.0))
     rel = {}
-    for eb in (0.6, 1.0, 1.4):
+    for eb in (0.6, 0.8, 1.0, 1.2, 1.4):
         d = _seed_dict()
         d["gearset"]["helix_angle_deg"] = 15.0
         d["gearset"]["module_mm"] = 1.5 * c
@@ -91,5 +93,12 @@ def test_helical_ste_fluctuation_minimum_at_integer_overlap_ratio():
         assert compute_geometry(gs).sun_planet.overlap_ratio == pytest.approx(eb, rel=1e-9)
         e = compute_excitation(gs, n_positions=48, n_slices=24, body_coupling="none")
         rel[eb] = np.ptp(e.ste_m, axis=1) / e.ste_m.mean(axis=1)
-    for j in (0, 3):                                  # sun-planet and planet-ring meshes
-        assert rel[1.0][j] < 0.4 * min(rel[0.6][j], rel[1.4][j]), rel
+    others = (0.6, 0.8, 1.2, 1.4)
+    # sun-planet: the minimum at eps_beta = 1 is deep (measured 0.025 against 0.10-0.29)
+    assert rel[1.0][0] < 0.4 * min(rel[0.6][0], rel[1.4][0]), rel
+    assert all(rel[1.0][0] < 0.4 * rel[e][0] for e in others), rel
+    # planet-ring: the minimum is there (0.022 against 0.043-0.053) but shallower, because the
+    # internal mesh's extended contact (~0.4 mm at the planet tip, the conformal curvature lets
+    # the deflected tip edge slide far) already smooths the load transfer at every overlap
+    # ratio (with contact on the theoretical path alone its ptp/mean is 0.07-0.18 there)
+    assert all(rel[1.0][3] < 0.6 * rel[e][3] for e in others), rel

@@ -3,12 +3,14 @@
 from __future__ import annotations
 
 import dataclasses
+import math
 import time
 
 import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
+from gearwhine.simulate.compliance import mesh_compliance
 from gearwhine.simulate.contact import (
     assemble_coupled_compliance,
     build_contact_model,
@@ -52,7 +54,7 @@ def test_sector_reciprocity_and_round_trip(seed):
 
     geo = compute_geometry(seed)
     spec = sector_spec(seed, geo, "ring")
-    _, raw, _ = sector_fe_raw(spec)
+    _, raw, *_ = sector_fe_raw(spec)
     c = raw.shape[0] // 2
     # Maxwell-Betti + cyclic symmetry: w[d, i, j] = w[-d, j, i]. Exact for an infinite rim;
     # the clamped cut faces of the 7-tooth sector break it by a few per cent for |d| <= 1
@@ -63,24 +65,33 @@ def test_sector_reciprocity_and_round_trip(seed):
     w = s.compliance_m2_per_n
     back = SectorInfluence.from_arrays(s.to_arrays())
     assert_allclose(back.compliance_m2_per_n, w, rtol=0, atol=0)
+    assert_allclose(back.self_compliance_m2_per_n, s.self_compliance_m2_per_n, rtol=0, atol=0)
+    assert_allclose(back.weber_depth_m, s.weber_depth_m, rtol=0, atol=0)
     assert np.all(np.diff(back.roll_m) > 0)
 
 
 def test_coupled_compliance_is_spd_and_single_contact_unchanged(seed):
-    m = build_contact_model(seed, n_slices=4, contact="extended", body_coupling="sector")
-    roll, ip, gap = mesh_nodes(m, np.linspace(0, 1, 12, endpoint=False))
-    h = assemble_coupled_compliance(m, roll, ip, np.array([1e4, 1e4]))
+    m = build_contact_model(seed, n_slices=4, contact="theoretical", body_coupling="sector")
+    roll, ip, gap = mesh_nodes(m, np.linspace(0, 1, 24, endpoint=False))
+    w = np.array([1e4, 1e4])
+    h = assemble_coupled_compliance(m, roll, ip, w)
     assert_allclose(h, np.swapaxes(h, -1, -2), rtol=1e-12, atol=0)
     assert np.min(np.linalg.eigvalsh(h)) > 0
-    # one pair loaded (single contact): no neighbour to couple to, the same stiffness as the
-    # independent-teeth model; two pairs: each pair's load deflects the other, more compliant
-    th = compute_excitation(seed, n_positions=64, n_slices=4, contact="theoretical",
-                            body_coupling="none")
-    tb = compute_excitation(seed, n_positions=64, n_slices=4, contact="theoretical",
-                            body_coupling="sector")
-    single = th.k_mesh_n_per_m[0] < 0.8 * th.k_mesh_n_per_m[0].max()
-    assert_allclose(tb.k_mesh_n_per_m[0][single], th.k_mesh_n_per_m[0][single], rtol=1e-9)
-    assert np.all(tb.k_mesh_n_per_m[0][~single] < 0.98 * th.k_mesh_n_per_m[0][~single])
+    # the same teeth (FE self terms at Weber's point + Hertz) without the body coupling
+    h0 = assemble_coupled_compliance(dataclasses.replace(m, body=None), roll, ip, w)
+    n_s = m.n_slices
+    n_loaded = ip[..., 0].sum(axis=-1)                            # pairs in the path
+    for k, j in zip(*np.nonzero(n_loaded == 1), strict=True):
+        # one pair in contact: no neighbour to couple to, the independent-teeth block
+        assert_allclose(h[k, j, 0], h0[k, j, 0], rtol=1e-12, atol=0)
+    k, j = np.argwhere(n_loaded == 2)[0]
+    i0, i1 = np.nonzero(ip[k, j, :, 0])[0]
+    blk = h[k, j, 0].reshape(m.n_pairs, n_s, m.n_pairs, n_s)
+    blk0 = h0[k, j, 0].reshape(m.n_pairs, n_s, m.n_pairs, n_s)
+    # two pairs: the pair blocks are those of the independent teeth, and each pair's load
+    # deflects the other through the bodies (positive cross compliance)
+    assert_allclose(blk[i0, :, i0], blk0[i0, :, i0], rtol=1e-12)
+    assert np.all(blk[i0, :, i1] > 0) and np.all(blk0[i0, :, i1] == 0)
 
 
 def test_mesh_stiffness_with_body_coupling_in_iso_6336_band(seed):
@@ -122,3 +133,47 @@ def test_edge_cache_round_trip_across_runs(seed, tmp_path):
     assert_allclose(c.compliance_m2_per_n, a.compliance_m2_per_n, rtol=1e-12)
     other = dataclasses.replace(spec, young_modulus_pa=2 * spec.young_modulus_pa)
     assert other.key() != spec.key()
+
+
+def test_self_compliance_at_webers_point_converges_with_the_mesh(seed):
+    from gearwhine.simulate.compliance import tooth_compliance_pe
+
+    geo = compute_geometry(seed)
+    for role in ("sun", "ring"):          # whole external gear, and the 13-tooth ring sector
+        infl = [sector_influence(sector_spec(seed, geo, role, **d)) for d in (
+            dict(n_columns=6, n_tooth_rows=12, n_body_rows=6), {},
+            dict(n_columns=12, n_tooth_rows=24, n_body_rows=12))]
+        r = np.linspace(infl[1].roll_m[0], infl[1].roll_m[-1], 9)
+        coarse, default, fine = (s.self_compliance(r) for s in infl)
+        # at Weber's reference point the displacement is regular: the default mesh is within
+        # 1 % of the 2x finer one (measured <= 0.5 %), the 2x coarser within 2 % (<= 1.4 %)
+        assert_allclose(default, fine, rtol=0.01)
+        assert_allclose(coarse, fine, rtol=0.02)
+        assert np.mean(np.abs(coarse - fine)) > np.mean(np.abs(default - fine))
+        # at the load node itself the FE value is log-singular (Flamant): halving the elements
+        # adds 2 (1 - nu^2) / (pi E) ln 2 (~1.9e-12 m^2/N, measured 2.0-3.3e-12) whatever the
+        # mesh: not a structural quantity (the reason it is not used; Weber's Hertz term is
+        # that local part)
+        c = infl[0].offsets.size // 2
+        at_node = [np.interp(r, s.roll_m, np.diagonal(s.compliance_m2_per_n[c])) for s in infl]
+        mat = getattr(seed, role).material
+        log_step = 2 * (1 - mat.poisson_ratio**2) / (math.pi * mat.young_modulus_pa) * math.log(2)
+        assert np.all(at_node[2] - at_node[0] > 0.7 * log_step)
+        # the reference point is Weber's: h = x_c / cos(a1) of the analytical model, exactly
+        g = getattr(geo, role)
+        s = infl[1]
+        rad = np.sqrt(g.base_radius_m**2 + s.roll_m**2)
+        *_, pt = tooth_compliance_pe(g, getattr(seed, role).material, rad,
+                                     geo.transverse_pressure_angle_rad)
+        assert_allclose(s.weber_depth_m, pt["x_c"] / np.cos(pt["a1"]), rtol=1e-9)
+        if role == "sun":
+            infl_sun = s
+    # the FE tooth of the sun is 25-35 % stiffer than the potential-energy + Sainsot sum
+    # (ratio 0.65-0.75 measured): the cause of the 21-28 % STE excess against the FE contact
+    # reference before the FE self term. Sainsot's fit is for external gears only, so the
+    # ring is not compared.
+    s = infl_sun
+    mc = mesh_compliance(seed, geo, "sun_planet")
+    ratio = s.self_compliance(geo.sun_planet.line_of_action_length_m - mc.roll_m) \
+        / mc.tooth_table_m2_per_n[0]
+    assert np.all((0.6 < ratio) & (ratio < 0.8)), ratio

@@ -11,14 +11,14 @@ Reference model (nothing from gearwhine.simulate.contact / compliance / flank / 
 * contact forces, both bodies' FE influence coefficients, a rigid rotation of the planet and its
   torque balance solved as a linear complementarity problem (active-set loop).
 The model under test (compute_excitation, one slice, default extended contact + body coupling)
-is compared at several mesh positions at 100 N m: the load share of each pair (the issue's 5 %)
-and the extended-contact length (through its sqrt(deflection) scaling).
+is compared at 16 mesh positions over one mesh period at 100 N m (double contact, the
+transition and single contact): the STE and the load share of each pair (the issue's 5 %), and
+the extended-contact length (through its sqrt(deflection) scaling).
 
-**Not asserted: the STE itself.** Measured when writing this test, the model's STE is 21 %
-above the reference in double contact (1.480 vs 1.219 um) and 28 % in single contact (2.200 vs
-1.720 um), with the reference converged to 0.5 %. The analytical single-tooth compliance
-(potential energy + Sainsot foundation + Weber Hertz) is softer than this plane-strain FE. The
-issue asks for 5 %; that is open (issue-12 note), and no looser bound is asserted in its place.
+Before the model took the loaded tooth's own compliance from the sector FE (at Weber's
+reference point; the analytical potential-energy + Sainsot sum is 25-35 % softer than the FE
+tooth), its STE was 21 % (double contact, 1.480 vs 1.219 um) and 28 % (single, 2.200 vs
+1.720 um) above this reference; now 1-4 % below it (measured when writing the test).
 """
 
 from __future__ import annotations
@@ -296,12 +296,42 @@ def test_load_sharing_between_pairs_agrees_with_the_fe_reference(setup, model):
         assert np.max(np.abs(share_model - share_ref)) < 0.05, (k, share_model, share_ref)
 
 
-def test_extended_contact_in_the_fe_reference(setup, model):
+def test_ste_agrees_with_the_fe_reference(setup, model):
+    # the issue's 5 %, at every 4th of the 64 positions of a mesh period (both double-contact
+    # phases, the transition around k = 40, single contact); the reference is converged to
+    # 0.5 % (setup). Measured: the model is 1.1-4.2 % below the reference.
+    gs, geo, _, _ = setup
+    b = gs.face_width_m
+    f = model.load_n[0, 0]
+    ratios = []
+    for k in range(0, 64, 4):
+        roll, _ = _pairs(model, k)
+        delta_ref, _ = _reference(setup, roll[0], f / b)
+        ratios.append(model.ste_m[0, k] / delta_ref)
+    ratios = np.array(ratios)
+    assert np.all(np.abs(ratios - 1) < 0.05), ratios
+    # both regimes are covered: single contact (one pair loaded) has the larger STE
+    assert model.ste_m[0, 48] > 1.3 * model.ste_m[0, 20]
+
+
+@pytest.fixture(scope="module")
+def model_fine():
+    from gearwhine.simulate.excitation import compute_excitation
+
+    # the model's extended length is the largest loaded distance beyond the path over the
+    # sampled positions: 512 positions resolve it to p_b / 512 = 9 um (64 would give 69 um
+    # steps of a ~0.18 mm length)
+    return compute_excitation(load_gearset("neufond2019"), torque_nm=100.0, n_positions=512,
+                              n_slices=1)
+
+
+def test_extended_contact_in_the_fe_reference(setup, model, model_fine):
     # A pair 0.13 mm beyond the end of the theoretical path (the sun's tip edge against the
     # planet flank) carries load in the FE reference too. A sharp edge opens like u^2, so the
     # loaded length beyond the path scales like sqrt(deflection): the ratio of the two models'
     # extended lengths squared equals the ratio of their STEs at that position (15 %: the
-    # bisection resolves 5 um of 0.2 mm, and the deflection is not exactly uniform).
+    # bisection resolves 5 um of 0.18 mm, the model's sampling 9 um, and the deflection is not
+    # exactly uniform).
     gs, geo, _, _ = setup
     b = gs.face_width_m
     f = model.load_n[0, 0]
@@ -320,10 +350,13 @@ def test_extended_contact_in_the_fe_reference(setup, model):
         return 0.5 * (a + z)
 
     ext_ref = ext_reference()
-    ext_model = model.diagnostics["extended_contact_m"][0]
+    fine = model_fine
+    ext_model = fine.diagnostics["extended_contact_m"][0]
     ratio_sq = (ext_model / ext_ref) ** 2
-    k_at = int(np.argmin(np.abs(model.contact_roll_m[0, :, 1, 0] - (lo - ext_model))))
-    ste_ratio = model.ste_m[0, k_at] / _reference(
-        setup, model.contact_roll_m[0, k_at, 0, 0], f / b)[0]
-    assert 0.0 < ext_ref < ext_model
+    k_at = int(np.argmin(np.abs(fine.contact_roll_m[0, :, 1, 0] - (lo - ext_model))))
+    ste_ratio = fine.ste_m[0, k_at] / _reference(
+        setup, fine.contact_roll_m[0, k_at, 0, 0], f / b)[0]
+    # the lengths themselves agree: the two resolutions (9 um + 5 um of 0.18 mm, 8 %) plus the
+    # STE difference (<= 5 %, i.e. <= 2.5 % in the square root); measured 2.5 %
+    assert 0.0 < ext_ref and abs(ext_model / ext_ref - 1) < 0.08 + 0.025, (ext_model, ext_ref)
     assert abs(ratio_sq / ste_ratio - 1) < 0.15, (ext_model, ext_ref, ratio_sq, ste_ratio)
