@@ -66,6 +66,12 @@ Methods (all per unit face width, SI):
 
 Ring-rim flexibility (bending of a thin rim) is not modelled: the paper's ring is machined in a
 thick housing.
+
+With ``body_coupling = "sector"`` (the default) the contact model replaces the bending + shear +
+axial + foundation sum of each gear by the sector FE's loaded-tooth compliance measured at
+Weber's reference point (:mod:`gearwhine.simulate.sector`, ``MeshCompliance.structural_m2_per_n``)
+and keeps Weber's Hertz term above; for the seed set the FE tooth is 25-35 % stiffer than this
+analytical sum, and the resulting STE agrees with an independent FE contact reference to 5 %.
 """
 
 from __future__ import annotations
