@@ -177,3 +177,20 @@ def test_self_compliance_at_webers_point_converges_with_the_mesh(seed):
     ratio = s.self_compliance(geo.sun_planet.line_of_action_length_m - mc.roll_m) \
         / mc.tooth_table_m2_per_n[0]
     assert np.all((0.6 < ratio) & (ratio < 0.8)), ratio
+
+
+def test_body_coupling_none_keeps_the_analytical_tooth_exactly(seed):
+    geo = compute_geometry(seed)
+    none = build_contact_model(seed, n_slices=2, body_coupling="none")
+    sector = build_contact_model(seed, n_slices=2, body_coupling="sector")
+    for m_idx, kind in enumerate(("sun_planet", "planet_ring")):
+        ref = mesh_compliance(seed, geo, kind)
+        assert none.compliance[m_idx].structural_m2_per_n is None
+        assert_allclose(none.compliance[m_idx].tooth_table_m2_per_n, ref.tooth_table_m2_per_n,
+                        rtol=0, atol=0)
+        # sector: the FE self term replaces the structural sum, Weber's Hertz inputs unchanged
+        fe = sector.compliance[m_idx]
+        assert fe.structural_m2_per_n is not None
+        assert np.all(fe.tooth_table_m2_per_n < 0.9 * ref.tooth_table_m2_per_n)   # FE stiffer
+        assert_allclose(fe.hertz_half_thickness_m, ref.hertz_half_thickness_m, rtol=0, atol=0)
+        assert_allclose(fe.curvature_radius_m, ref.curvature_radius_m, rtol=0, atol=0)

@@ -11,9 +11,10 @@ Reference model (nothing from gearwhine.simulate.contact / compliance / flank / 
 * contact forces, both bodies' FE influence coefficients, a rigid rotation of the planet and its
   torque balance solved as a linear complementarity problem (active-set loop).
 The model under test (compute_excitation, one slice, default extended contact + body coupling)
-is compared at 16 mesh positions over one mesh period at 100 N m (double contact, the
-transition and single contact): the STE and the load share of each pair (the issue's 5 %), and
-the extended-contact length (through its sqrt(deflection) scaling).
+is compared at 16 mesh positions over one mesh period (double contact, the transition and
+single contact): the STE at 100 and 300 N m and the load share of each pair at 100 N m (the
+issue's 5 %), and the extended-contact length (directly, and through its sqrt(deflection)
+scaling).
 
 Before the model took the loaded tooth's own compliance from the sector FE (at Weber's
 reference point; the analytical potential-energy + Sainsot sum is 25-35 % softer than the FE
@@ -296,22 +297,30 @@ def test_load_sharing_between_pairs_agrees_with_the_fe_reference(setup, model):
         assert np.max(np.abs(share_model - share_ref)) < 0.05, (k, share_model, share_ref)
 
 
-def test_ste_agrees_with_the_fe_reference(setup, model):
+@pytest.mark.parametrize("torque_nm", [100.0, 300.0])
+def test_ste_agrees_with_the_fe_reference(setup, model, torque_nm):
     # the issue's 5 %, at every 4th of the 64 positions of a mesh period (both double-contact
-    # phases, the transition around k = 40, single contact); the reference is converged to
-    # 0.5 % (setup). Measured: the model is 1.1-4.2 % below the reference.
+    # phases, the transition around k = 40, single contact), at the design load and 3x it. The
+    # reference is converged to 0.5 % at 100 N m and 0.6 % at 300 N m (15 um / 16 columns,
+    # measured when writing the test; at 30 N m, Hertz half-width ~16 um, this 30 um mesh is
+    # not: 3 % off). Measured: the model is 1.1-4.2 % (100 N m) and 0.7-4.0 % (300 N m) below
+    # the reference.
+    from gearwhine.simulate.excitation import compute_excitation
+
     gs, geo, _, _ = setup
     b = gs.face_width_m
-    f = model.load_n[0, 0]
+    exc = model if torque_nm == 100.0 else compute_excitation(
+        gs, torque_nm=torque_nm, n_positions=64, n_slices=1)
+    f = exc.load_n[0, 0]
     ratios = []
     for k in range(0, 64, 4):
-        roll, _ = _pairs(model, k)
+        roll, _ = _pairs(exc, k)
         delta_ref, _ = _reference(setup, roll[0], f / b)
-        ratios.append(model.ste_m[0, k] / delta_ref)
+        ratios.append(exc.ste_m[0, k] / delta_ref)
     ratios = np.array(ratios)
     assert np.all(np.abs(ratios - 1) < 0.05), ratios
     # both regimes are covered: single contact (one pair loaded) has the larger STE
-    assert model.ste_m[0, 48] > 1.3 * model.ste_m[0, 20]
+    assert exc.ste_m[0, 48] > 1.3 * exc.ste_m[0, 20]
 
 
 @pytest.fixture(scope="module")
