@@ -10,9 +10,10 @@ u = r theta of every body) is extended by:
   z. The sun (carrier) is a rigid disc at the node ``gear_at_mm``: its in-plane DOFs *are* that
   node's ``ux``, ``uy`` and ``r_b rz`` (``r_c rz`` for the carrier), eliminated by the
   transformation ``x_full = T q`` (``K = T^T K_full T``, same for M); its mass also acts on the
-  node's ``uz`` and its diametral inertia I_p / 2 (thin disc) on ``rx`` and ``ry``. Each shaft's
-  coordinate starts at its bench end: the motor (brake) coupling acts between the motor (brake)
-  inertia and the shaft's node 0 torsion, the same spring as today's k / r^2 between u's;
+  node's ``uz`` and its diametral inertia I_d (eq. D2 below) on ``rx`` and ``ry``. Each
+  shaft's coordinate starts at its bench end: the motor (brake) coupling acts between the
+  motor (brake) inertia and the shaft's node 0 torsion, the same spring as today's k / r^2
+  between u's;
 * **rolling bearings** (:mod:`gearwhine.simulate.bearings`): diagonal springs (radial, radial,
   axial, tilt, tilt) on the node at ``position_mm`` over (ux, uy, uz, rx, ry). In the lumped
   model their outer rings are on the (carrier-frame) ground; in the full model they are
@@ -51,6 +52,18 @@ bearing at housing z_b moves by
 
 and the bearing adds ``sum_d k_d (x_shaft,d - u_d)^2 / 2``.
 
+Diametral (tilt) inertia of the gear bodies (eq. D2), b the face width: the sun is a hollow
+cylinder of length b, the carrier's mass sits at its two side plates (centres +-0.8 b, 0.6 b
+thick, the lumped model's proportions):
+
+.. math::
+
+    I_{d,s} = \frac{I_{p,s}}{2} + \frac{m_s b^2}{12},\qquad
+    I_{d,c} = \frac{I_{p,c}}{2} + m_c b^2 \left(0.8^2 + \frac{0.6^2}{12}\right)      (D2)
+
+(a thin disc, I_p / 2, underestimates the seed sun's tilt inertia by 16 %; the sun-side
+critical pair has the sun tilting on the overhung shaft end and is 2.4 % lower with D2).
+
 Absent tables keep the lumped model exactly (:func:`drivetrain_params_from_gearset` returns
 None and nothing here is used). The limit of infinitely stiff shafts (no mass), pins and
 bearings placed at the gears reproduces the lumped model (tested to 5e-4).
@@ -83,6 +96,7 @@ drivetrain_params_from_dict parse the tables (every value checked, the key named
 drivetrain_params_from_gearset  the tables of a GearSet, or None when it has none
 without_drivetrain          the same GearSet with rigid gear bodies (the tables removed)
 planet_support_stiffness    pin + planet bearings condensed to one planet spring, N/m
+diametral_inertia           tilt inertia of the sun / carrier body (eq. D2)
 BearingCoupling             a bearing's shaft DOFs, stiffnesses and housing position
 DrivetrainModel             M, K, R_j, DOF names, shaft mass, bearing couplings
 build_drivetrain_model      assemble the flexible drivetrain with the lumped gear set
@@ -118,6 +132,7 @@ __all__ = [
     "drivetrain_params_from_gearset",
     "without_drivetrain",
     "planet_support_stiffness",
+    "diametral_inertia",
     "BearingCoupling",
     "DrivetrainModel",
     "build_drivetrain_model",
@@ -231,6 +246,9 @@ class DrivetrainParams:
     planet_pin : PlanetPinParams or None
     young_modulus_pa, poisson_ratio, density_kg_m3 : float
         Shaft and pin material (the sun's material of the gear set; steel by default).
+    gear_face_width_m : float
+        Face width b of the gears, m: the axial extent of the sun and carrier bodies in their
+        diametral (tilt) inertia, eq. D2. 0 = thin discs (I_d = I_p / 2).
     """
 
     input_shaft: ShaftParams | None = None
@@ -240,9 +258,14 @@ class DrivetrainParams:
     young_modulus_pa: float = 210e9
     poisson_ratio: float = 0.3
     density_kg_m3: float = 7850.0
+    gear_face_width_m: float = 0.0
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "bearings", tuple(self.bearings))
+        b = float(self.gear_face_width_m)
+        if not (math.isfinite(b) and b >= 0):
+            raise GearwhineInputError(f"gear face width {b!r} m must be >= 0")
+        object.__setattr__(self, "gear_face_width_m", b)
         for b in self.bearings:
             sh = {"input": self.input_shaft, "output": self.output_shaft}.get(b.shaft)
             if b.shaft in ("input", "output"):
@@ -335,6 +358,7 @@ def drivetrain_params_from_dict(
     young_modulus_pa: float = 210e9,
     poisson_ratio: float = 0.3,
     density_kg_m3: float = 7850.0,
+    face_width_m: float = 0.0,
 ) -> DrivetrainParams | None:
     """Parse ``[input_shaft]``, ``[output_shaft]``, ``[[bearings]]``, ``[planet_pin]``.
 
@@ -346,6 +370,8 @@ def drivetrain_params_from_dict(
         File name for the messages.
     young_modulus_pa, poisson_ratio, density_kg_m3 : float
         Shaft and pin material.
+    face_width_m : float
+        Gear face width (the sun's and carrier's axial extent, eq. D2), m.
 
     Returns
     -------
@@ -400,7 +426,8 @@ def drivetrain_params_from_dict(
     try:
         return DrivetrainParams(input_shaft=ins, output_shaft=outs, bearings=tuple(bearings),
                                 planet_pin=pin, young_modulus_pa=young_modulus_pa,
-                                poisson_ratio=poisson_ratio, density_kg_m3=density_kg_m3)
+                                poisson_ratio=poisson_ratio, density_kg_m3=density_kg_m3,
+                                gear_face_width_m=face_width_m)
     except GearwhineInputError as exc:
         raise GearwhineInputError(f"{pre}{exc}") from None
 
@@ -412,7 +439,8 @@ def drivetrain_params_from_gearset(gearset: Any) -> DrivetrainParams | None:
     return drivetrain_params_from_dict(
         extra, where=str(getattr(gearset, "source", "")),
         young_modulus_pa=float(mat.young_modulus_pa), poisson_ratio=float(mat.poisson_ratio),
-        density_kg_m3=float(mat.density_kg_m3))
+        density_kg_m3=float(mat.density_kg_m3),
+        face_width_m=float(getattr(gearset, "face_width_m", 0.0) or 0.0))
 
 
 def without_drivetrain(gearset: Any) -> Any:
@@ -561,6 +589,25 @@ def _disc_inertia(params: LumpedParams, body: str, r_key: str) -> tuple[float, f
     return float(params.mass_kg[body]), float(params.inertia_over_r2_kg[body]) * r * r, r
 
 
+#: Carrier plate centres at +-0.8 b from the gear plane, plates 0.6 b thick (the lumped
+#: carrier's proportions, :func:`gearwhine.simulate.lumped.lumped_params_from_gearset`).
+_CARRIER_AXIAL_FACTOR = 0.8**2 + 0.6**2 / 12
+
+
+def diametral_inertia(mass_kg: float, polar_kg_m2: float, face_width_m: float,
+                      body: str) -> float:
+    """Diametral (tilt) inertia of the sun or carrier body about its centre, kg m^2 (eq. D2).
+
+    Sun: a hollow cylinder of axial length b, ``I_d = I_p / 2 + m b^2 / 12`` (exact). Carrier:
+    its mass at the two side plates of the lumped model (centres +-0.8 b, 0.6 b thick),
+    ``I_d = I_p / 2 + m b^2 (0.8^2 + 0.6^2 / 12)`` (the pins, ~15 % of the mass, counted with
+    the plates). ``b = 0`` gives the thin disc, ``I_p / 2``.
+    """
+    b2 = float(face_width_m) ** 2
+    fac = 1.0 / 12.0 if body == "sun" else _CARRIER_AXIAL_FACTOR
+    return 0.5 * float(polar_kg_m2) + float(mass_kg) * b2 * fac
+
+
 def build_drivetrain_model(
     params: LumpedParams,
     drivetrain: DrivetrainParams,
@@ -650,7 +697,8 @@ def build_drivetrain_model(
         tied[gidx("input", g, "ux")] = (lm.dof_index("sun.x"), 1.0)
         tied[gidx("input", g, "uy")] = (lm.dof_index("sun.y"), 1.0)
         tied[gidx("input", g, "rz")] = (lm.dof_index("sun.u"), 1.0 / r_bs)
-        for d, val in (("uz", m_s), ("rx", 0.5 * ip_s), ("ry", 0.5 * ip_s)):
+        id_s = diametral_inertia(m_s, ip_s, dt.gear_face_width_m, "sun")  # eq. D2
+        for d, val in (("uz", m_s), ("rx", id_s), ("ry", id_s)):
             i = gidx("input", g, d)
             m_full[i, i] += val
             ms_full[i, i] += val
@@ -672,11 +720,12 @@ def build_drivetrain_model(
         iz = gidx("output", g, "uz")
         m_full[iz, iz] += m_c
         ms_full[iz, iz] += m_c
+        id_c = diametral_inertia(m_c, ip_c, dt.gear_face_width_m, "carrier")  # eq. D2
         for d, extra in (("rx", n_full - 2), ("ry", n_full - 1)):
             i = gidx("output", g, d)
             tgt = extra if carrier_tilt else i
-            m_full[tgt, tgt] += 0.5 * ip_c
-            ms_full[tgt, tgt] += 0.5 * ip_c
+            m_full[tgt, tgt] += id_c
+            ms_full[tgt, tgt] += id_c
             if carrier_tilt:
                 spring(extra, i, sp.carrier_tilt_stiffness_nm_per_rad)
         if params.has_brake:

@@ -122,6 +122,35 @@ def test_infinitely_stiff_drivetrain_reduces_to_the_lumped_model(rigid_params) -
     assert_allclose(errs[0] / errs[1], 10.0, rtol=0.3)
 
 
+def test_gear_body_tilt_inertia_is_the_thick_body(seed, rigid_params) -> None:
+    # eq. D2: the sun is a hollow cylinder of the face width b (reference radius r_o, its bore
+    # r_i), I_d = m (3 (r_o^2 + r_i^2) + b^2) / 12, not the thin disc I_p / 2 (16 % low for the
+    # seed sun, which moved the sun-side critical pair 2.4 %). Only the four tilt entries of
+    # the sun and carrier nodes may change; round-off tolerances.
+    from gearwhine.simulate.geometry import compute_geometry
+
+    dt = drivetrain_params_from_gearset(seed)
+    b = seed.face_width_m
+    assert dt.gear_face_width_m == b > 0
+    thick = build_drivetrain_model(rigid_params, dt)
+    thin = build_drivetrain_model(rigid_params, replace(dt, gear_face_width_m=0.0))
+    dm = thick.mass - thin.mass
+    changed = np.flatnonzero(np.abs(dm).sum(axis=0) > 0)
+    assert [thick.dof_names[i].rsplit(".", 1)[1] for i in changed] == ["rx", "ry"] * 2
+    m_s = rigid_params.mass_kg["sun"]
+    m_c = rigid_params.mass_kg["carrier"]
+    assert_allclose(np.sort(dm[changed, changed]),
+                    np.sort([m_s * b**2 / 12] * 2 + [m_c * b**2 * (0.64 + 0.03)] * 2),
+                    rtol=1e-12)
+    r_o = compute_geometry(seed).sun.reference_radius_m
+    r_i = 0.5 * seed.sun.bore_diameter_m
+    r_b = rigid_params.radii_m["sun_base"]
+    i_d = 0.5 * rigid_params.inertia_over_r2_kg["sun"] * r_b**2 + m_s * b**2 / 12
+    assert_allclose(i_d, m_s * (3 * (r_o**2 + r_i**2) + b**2) / 12, rtol=1e-12)
+    with pytest.raises(GearwhineInputError, match="face width"):
+        replace(dt, gear_face_width_m=-1.0)
+
+
 def test_planet_pin_condensation_is_the_clamped_timoshenko_beam() -> None:
     # pin clamped at both ends, one bearing at mid-span: 1/k = 1/k_b + L^3/(192 EI) + L/(4 kGA)
     # (a centre load on a clamped-clamped Timoshenko beam); static elements are exact: round-off
@@ -302,3 +331,38 @@ def test_full_model_with_stiff_housing_equals_the_grounded_drivetrain(seed, coar
     rows = full.metadata["bearing_couplings"]
     assert [r["bore"] for r in rows] == ["in", "in", "out", "out"]
     assert all(len(r["gear_dofs"]) == 5 and r["gear_dofs"][0].endswith(".ux") for r in rows)
+
+
+def test_flexible_housing_only_lowers_the_grounded_drivetrain(seed, coarse_housing) -> None:
+    # Why the full model's sun-side pair may lie ABOVE the lumped model's: not the housing.
+    # Holding the housing still (every FE DOF = 0) turns the full model into the lumped
+    # drivetrain with grounded bearings and a rigid ring; by Rayleigh's constraint theorem
+    # every frequency of the full model is at most the constrained one (f_i <= f_i^c, i over
+    # the constrained modes), so the bores can only lower the sun side. A bearing or mesh
+    # spring assembled twice, or a bore coupling that stiffens, breaks this. The lumped
+    # model's own ring sits on 5e9 N/m supports with its mass: softer than the FE ring, hence
+    # its lower sun side. Tolerance: the 1e14 N/m ring support of the reference (1e-6) and the
+    # eigen-solution's accuracy.
+    k_mesh = np.r_[np.full(3, 2.16e8), np.full(3, 2.84e8)]
+    fmax = 10_000.0
+    full = build_modal_basis(seed, housing=coarse_housing, mean_stiffness_n_per_m=k_mesh,
+                             fmax_hz=fmax)
+    dt = drivetrain_params_from_gearset(seed)
+    p = lumped_params_from_gearset(seed, mean_stiffness_n_per_m=k_mesh)
+    rigid_ring = replace(
+        p, bearing_stiffness_n_per_m={**p.bearing_stiffness_n_per_m, "ring": 1e14},
+        torsional_stiffness_n_per_m={**p.torsional_stiffness_n_per_m, "ring": 1e14})
+    bound = build_modal_basis(rigid_ring, model="lumped", fmax_hz=fmax, drivetrain=dt)
+    lumped = build_modal_basis(p, model="lumped", fmax_hz=fmax, drivetrain=dt)
+    nb = bound.n_modes
+    assert full.n_modes >= nb
+    assert np.all(full.freq_hz[:nb] <= bound.freq_hz[:nb] * (1 + 1e-5) + 1e-3)
+
+    def sun_side(b):
+        s = b.energy_ratio[:b.n_planets].sum(axis=0)
+        return b.freq_hz[s >= 0.2].min()
+
+    # the ring support is what puts the lumped sun side lower (measured 9443 against 9589 Hz).
+    # (The "sun-side" frequency by a 0.2 energy threshold is not bounded itself: the housing
+    # shares out the sun-mesh energy, on this coarse housing 9643 Hz is the first mode >= 0.2.)
+    assert sun_side(lumped) < sun_side(bound)
