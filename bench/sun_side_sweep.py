@@ -3,8 +3,8 @@
     python3 bench/sun_side_sweep.py [--out docs/img/sun_side_sweep.png] [--n 9]
 
 Seed set (neufond2019, its bundled flexible drivetrain), lumped model (shaft bearings on
-ground), mean mesh stiffnesses of the ISO 6336 estimate scaled to the excitation's mean
-(2.37e8 / 3.10e8 N/m, docs/modal.md) so that only the drivetrain varies. Two sweeps:
+ground), the mean mesh stiffnesses of the default loaded contact at 100 N m (computed once:
+the same for every point, so that only the drivetrain varies). Three sweeps:
 
 * every input-shaft diameter scaled by ``d_factor`` (0.6-1.6: the 16 mm sun seat from 9.6 to
   25.6 mm, the 30 mm bearing seats from 18 to 48 mm) for input bearing radial stiffnesses
@@ -38,7 +38,7 @@ from gearwhine.simulate.lumped import lumped_params_from_gearset
 from gearwhine.simulate.modal import build_modal_basis
 
 THRESHOLD = 0.2  # summed energy ratio of a mesh family for a "critical" mode
-K_MESH = np.r_[np.full(3, 2.369e8), np.full(3, 3.097e8)]  # the excitation's mean, N/m
+K_MESH = None  # the excitation's mean mesh stiffnesses, N/m (set in main)
 
 
 def critical(gs, dt, params=None) -> tuple[float, float, float, float]:
@@ -80,6 +80,9 @@ def main() -> None:
     args = ap.parse_args()
     t0 = time.perf_counter()
     gs = load_gearset("neufond2019")
+    global K_MESH
+    K_MESH = lumped_params_from_gearset(gs).mesh_stiffness_n_per_m  # default contact model
+    print(f"mean mesh stiffnesses: sun-planet {K_MESH[0]:.3e}, ring-planet {K_MESH[-1]:.3e} N/m")
     dt = drivetrain_params_from_gearset(gs)
     f0 = critical(gs, dt)
     print(f"bundled drivetrain: sun-side critical {f0[0]:.0f} Hz (summed sun ratio {f0[1]:.2f}), "
@@ -128,7 +131,8 @@ def main() -> None:
     ax.axhline(6.3, color="k", ls="--", lw=1)
     ax.text(16.0 * factors[0], 6.45, "paper: 6300 Hz", fontsize=8)
     ax.axhline(10.0, color="gray", ls=":", lw=1)
-    ax.text(16.0 * factors[0], 10.15, "10 kHz basis limit", fontsize=8, color="gray")
+    ax.text(16.0 * factors[-1], 10.05, "10 kHz basis limit", fontsize=8, color="gray",
+            ha="right", va="bottom")
     ax.plot([16.0], [f0[0] / 1e3], "k*", ms=12, label="bundled values (ASSUMED)")
     ax.set_xlabel("sun-seat diameter [mm] (all input-shaft diameters scaled alike)")
     ax.set_ylabel("sun-side critical mode [kHz]")
