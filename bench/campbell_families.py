@@ -2,11 +2,12 @@
 
     python3 bench/campbell_families.py [--basis FLEX.h5] [--outdir docs/img]
 
-Full model (FE housing), every mode below 10 kHz of the bundled set with its flexible
-drivetrain (``--basis``: a file written by ``gearwhine modes neufond2019 --out FLEX.h5``;
-without it the basis is built, ~1 min). Writes
+Full model (FE housing), every mode below 12 kHz of the bundled set with its flexible
+drivetrain (``--basis``: a file written by ``gearwhine modes neufond2019 --fmax-hz 12000 --out
+FLEX.h5``; without it the basis is built, ~1 min), so that the sun-side modes just above the
+paper's 10 kHz basis show (the region above 10 kHz is shaded). Writes
 
-* ``campbell_families.png``: mesh harmonics H1-H9 of the input (sun) shaft, 0-3000 rpm, the
+* ``campbell_families.png``: mesh harmonics H1-H11 of the input (sun) shaft, 0-3000 rpm, the
   modes coloured by family (``shaft`` is the drivetrain's), thick where the summed sun- or
   ring-mesh energy ratio is at least 0.2 (the critical modes), circles at their crossings;
 * ``energy_ratio_families.png``: the energy ratio summed over the N sun-planet (top) and the
@@ -45,7 +46,7 @@ def main() -> None:
     else:
         from gearwhine.simulate.modal import build_modal_basis
 
-        modal = build_modal_basis(gs, model="full", fmax_hz=10_000.0)
+        modal = build_modal_basis(gs, model="full", fmax_hz=12_000.0)
     n = modal.n_planets
     sun = modal.energy_ratio[:n].sum(axis=0)
     ring = modal.energy_ratio[n:].sum(axis=0)
@@ -66,13 +67,15 @@ def main() -> None:
 
     z_s, z_r = gs.sun.teeth, gs.ring.teeth
     order = z_s * z_r / (z_s + z_r)  # mesh order of the input shaft (21.6)
-    orders = {f"H{h}": h * order for h in range(1, 10)}
+    orders = {f"H{h}": h * order for h in range(1, 12) if h * order * 50.0 <= modal.fmax_hz}
     out = Path(args.outdir)
     out.mkdir(parents=True, exist_ok=True)
     fig = F.campbell_figure((0.0, 3000.0), orders, modal.freq_hz, mode_type=modal.mode_type,
                             fmax_hz=modal.fmax_hz, highlight_modes=crit, crossing_modes=crit,
                             title="neufond2019, full model + flexible drivetrain "
                                   "(thick: summed energy ratio >= 0.2)")
+    fig.axes[0].axhspan(10_000.0, modal.fmax_hz, color="0.85", zorder=0)
+    fig.axes[0].text(1500.0, 10_080.0, "above the paper's 10 kHz basis", fontsize=8)
     F.save_figure(fig, out / "campbell_families.png")
     print(f"wrote {out / 'campbell_families.png'}")
 
@@ -82,6 +85,7 @@ def main() -> None:
     c = [colours.get(t, "k") for t in modal.mode_type]
     for ax, y, label, paper in ((axes[0], sun, "sun-planet meshes", 6300.0),
                                 (axes[1], ring, "ring-planet meshes", 8300.0)):
+        ax.axvspan(10_000.0, modal.fmax_hz, color="0.88", zorder=0)
         ax.bar(modal.freq_hz, y, width=modal.fmax_hz / 150, color=c)
         ax.axhline(THRESHOLD, color="k", ls=":", lw=0.8)
         ax.axvline(paper, color="k", ls="--", lw=0.8)
@@ -90,6 +94,7 @@ def main() -> None:
         ax.set_ylim(0, max(0.3, y.max() * 1.1))
         ax.set_ylabel(f"energy ratio summed\nover the {n} {label}")
         ax.grid(alpha=0.3)
+    axes[0].text(10_050.0, 0.25, "above the paper's\n10 kHz basis", fontsize=8)
     axes[1].set_xlim(0, modal.fmax_hz)
     axes[1].set_xlabel("natural frequency [Hz]")
     seen = list(dict.fromkeys(modal.mode_type))

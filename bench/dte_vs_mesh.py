@@ -75,10 +75,15 @@ def main() -> None:
         dte = {"sun mesh e1": ru.dte[:, 0].std(axis=-1), "ring mesh e4": ru.dte[:, n].std(
             axis=-1), "e1 + e4": (ru.dte[:, 0] + ru.dte[:, n]).std(axis=-1)}
         curves[label] = dte
+        i_3000 = int(np.argmin(np.abs(fm - 1080.0)))  # 3000 rpm
         for name, y in dte.items():
             i = int(np.argmax(y))
             print(f"{label}, {name}: maximum at {fm[i]:.0f} Hz ({y[i] * 1e9:.0f} nm rms): "
-                  f"{explain(modal, fm[i])}")
+                  f"{explain(modal, fm[i])}; at 3000 rpm (1080 Hz) {y[i_3000] / y[i]:.2f} of it")
+            peaks = [k for k in range(1, y.size - 1) if y[k] >= y[k - 1] and y[k] >= y[k + 1]]
+            for k in sorted(peaks, key=lambda k: -y[k])[1:4]:
+                print(f"    next peak {fm[k]:.0f} Hz ({y[k] * 1e9:.0f} nm): "
+                      f"{explain(modal, fm[k])}")
 
     import matplotlib
 

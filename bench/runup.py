@@ -9,7 +9,8 @@ sweep time (target < 5 s), and the speed-up over the reference time integrator (
     python3 bench/runup.py [--model full|lumped] [--ti-speeds 600,1800,3000] [--rigid]
 
 ``--rigid`` runs the former model (the bundled set without its flexible-drivetrain tables:
-rigid gear bodies on springs) for the time ratio of the drivetrain (issue 10).
+rigid gear bodies on springs). The time ratio of the drivetrain (issue 10) is measured in one
+process, alternating the two sets, by ``bench/runup_drivetrain_ratio.py``.
 
 BLAS threads are pinned to one (small matrices; on a loaded 2-core machine OpenBLAS threads
 spin and slow batched LAPACK calls by an order of magnitude).

@@ -202,8 +202,9 @@ def test_seed_set_sun_side_critical_modes_below_10_khz(seed) -> None:
     # the paper's chain: mean mesh stiffnesses of the loaded contact at 100 N m, here of the
     # analytical tooth model (theoretical path, independent teeth: 237 / 310 N/um). With the
     # default model (FE tooth at Weber's point, validated to 5 % against an FE contact
-    # reference: 272 / 370 N/um) these sun-side modes sit at 10.2 kHz, just above this basis
-    # (issue 12 note): the claim below is about the drivetrain at the analytical stiffness
+    # reference: 272 / 370 N/um) the lumped model keeps a shaft pair at 9.83 kHz with summed
+    # sun-mesh ratio 0.23, the full model's is at 10.01 kHz with 0.17 (docs/modal.md): the
+    # claim below is about the drivetrain at the analytical stiffness
     from gearwhine.simulate.excitation import compute_excitation
 
     k_an = compute_excitation(seed, torque_nm=100.0, contact="theoretical",

@@ -86,10 +86,11 @@ def test_critical_modes_and_dte_peaks(seed) -> None:
     f_sun, f_ring = modal.freq_hz[k_sun], modal.freq_hz[k_ring]
     print(f"critical modes: sun side {f_sun:.0f} Hz (energy {sun_e[k_sun]:.3f}; paper ~6300), "
           f"ring side {f_ring:.0f} Hz (energy {ring_e[k_ring]:.3f}; paper ~8300)")
-    # the flexible drivetrain (shafts, bearings, pins: issue 10) brings the sun side into the
-    # 10 kHz basis: the modes kept hold 0.14-0.18 of each sun mesh's static compliance
-    # (rigid gear bodies: ~0.05; docs/modal.md); its sun-side critical pair (summed sun-mesh
-    # ratio 0.37-0.41) sits just above, at 10.0-10.1 kHz (docs/simulation.md)
+    # the flexible drivetrain (shafts, bearings, pins: issue 10) brings part of the sun side
+    # into the 10 kHz basis: the modes kept hold 0.13 of each sun mesh's static compliance
+    # (rigid gear bodies: 0.04; docs/modal.md); with the default (FE-based) tooth compliance
+    # its sun-side pairs sit just above, at 10.0 kHz (summed sun-mesh ratio 0.17) and 11.4 kHz
+    # (0.57) (docs/simulation.md)
     held = er[:n].sum(axis=1)
     print(f"sun meshes: share of the static compliance held below 10 kHz {held.round(3)}")
     assert modal.metadata["drivetrain"] and np.all(held > 0.1)
