@@ -69,18 +69,21 @@ def test_demo_quick_end_to_end(tmp_path, capsys):
     # The bench computes the same physics independently (time integration, moving loads
     # through the housing modes); what differs is its structure (modes 1-2 % lower, damping
     # x1.25: a resonance crossing 1.9 dB lower and 1-2 % earlier in speed), its pin-position
-    # errors (load sharing 0.32 / 0.41 / 0.27), run-out, speed ripple and noise. Measured
-    # (2026-12-16): order cuts H1-H4 -0.5 to -3.7 dB, correlation 0.91-1.00. A bench with
-    # another housing path (its former planet-to-sensor weights) scored -22 to -35 dB with
-    # negative correlations: 6 dB and 0.8 tell the two apart with margin
+    # errors (load sharing 0.32 / 0.43 / 0.25), run-out, speed ripple and noise. Measured
+    # (2026-12-16, issues 10 and 12 merged): order cuts H1-H4 -1.0 to -4.4 dB, correlation
+    # 0.88-1.00. A bench with another housing path (its former planet-to-sensor weights)
+    # scored -22 to -35 dB with negative correlations: 6 dB and 0.8 tell the two apart with
+    # margin
     oc = scores[scores["table"] == "order_cuts"].pivot_table(
         index=["sensor", "item"], columns="metric", values="value")
     assert len(oc) == 2 * 4
     assert (oc["mean_db_error"].abs() < 6.0).all(), oc["mean_db_error"]
     assert (oc["correlation"] > 0.8).all(), oc["correlation"]
     # the planet-pass lines the kinematics keep (n = 0, +-3, +-6 around H1 and H2) on both
-    # sides: within 4 dB (measured -0.8 to -1.8 dB: the as-built damping and unequal load
-    # sharing) and with the same speed dependence (measured correlations 0.97-1.00)
+    # sides: within 4 dB (measured -0.8 to -2.2 dB: the as-built damping and unequal load
+    # sharing; the bench of main before issues 10 and 12 against today's simulation, a
+    # physics mismatch of its own, gave -3.1 to -4.8 dB and fails) and with the same speed
+    # dependence (measured correlations 0.96-1.00)
     sbt = scores[scores["table"] == "sidebands"].pivot_table(
         index=["sensor", "item"], columns="metric", values="value")
     kept_sb = sbt[sbt["theory_factor"] == 1.0]
@@ -89,7 +92,7 @@ def test_demo_quick_end_to_end(tmp_path, capsys):
     assert (kept_sb["correlation"] > 0.9).all(), kept_sb["correlation"]
     # on the bench the kinematics put the strongest lines of H1's family at n = 0, +-3, +-6
     # (carrier orders 102, 105, 108, 111, 114); its sub-micron pin errors add the others
-    # below them (measured: 9.4 dB below the weakest kept line)
+    # below them (measured: 7.3 dB below the weakest kept line)
     for sensor in ("acc_000deg", "acc_100deg"):
         h1 = sbt.loc[sensor]
         h1 = h1[h1["harmonic"] == 1.0]

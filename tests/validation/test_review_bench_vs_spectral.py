@@ -161,16 +161,19 @@ def test_bench_sensor_signal_matches_the_fixed_frame_transfer(vb):
         # housing lines are strongest), which reaches the housing through the parametric part
         # g e of the mesh input; then the excitation's band taper (16-24 kHz) against the
         # chain's 29 harmonics and the splines through the 66 ring nodes (< 1e-3 for angular
-        # orders <= 10). Measured: -2.6 % at both sensors
+        # orders <= 10). Measured: +1.6 % at both sensors (-2.6 % before issues 10 and 12 moved
+        # the modes and stiffened the teeth: the sign follows where the resonances fall)
         assert abs((got**2).sum() / (want**2).sum() - 1.0) < 0.05, name
-        # the lines that carry 90 % of the power (19 lines), each within 7 % (measured 4.0 %)
+        # the lines that carry 90 % of the power (25 lines), each within 7 % (measured 2.5 %;
+        # 4.0 % before issues 10 and 12)
         srt = np.argsort(-want)
         top = srt[: np.searchsorted(np.cumsum(want[srt] ** 2) / (want**2).sum(), 0.9) + 1]
         assert np.all(np.abs(got[top] / want[top] - 1.0) < 0.07), name
         # the per-planet lines (carrier orders n != 0 mod 3, from the unequal load sharing):
-        # present in both (the strongest is 0.18 of the strongest line), their power within
-        # 12 % (measured -6.0 %: differences between planets amplify the small differences
-        # above); a wrong planet angle or sensor mapping moves them by factors, not per cent
+        # present in both (at 1500 rpm the strongest line of all is one of them), their power
+        # within 12 % (measured +0.6 %, -6.0 % before issues 10 and 12: differences between
+        # planets amplify the small differences above); a wrong planet angle or sensor
+        # mapping moves them by factors, not per cent
         off = ~n_ok & (want > 1e-3 * want.max())
         assert want[~n_ok].max() > 1e-2 * want.max()
         assert abs((got[off] ** 2).sum() / (want[off] ** 2).sum() - 1.0) < 0.12, name
