@@ -100,3 +100,44 @@ def test_find_campaign_points_at_the_source_tree():
 
     folder = find_campaign()
     assert folder.name == CAMPAIGN_NAME and (folder / "campaign.toml").is_file()
+
+
+@pytest.mark.slow
+def test_prefetched_excitation_is_the_one_computed_in_process(tmp_path, monkeypatch):
+    # the demo computes the other torques' excitations in a worker process while the main one
+    # does the headline run; they reach it through the cache. A short configuration (H1..H3
+    # at 2500 rpm below 2 kHz) keeps it cheap; the worker's entry must be a hit and equal, bit
+    # for bit, to the excitation computed here (same code, single-threaded BLAS in CI)
+    import numpy as np
+    from numpy.testing import assert_array_equal
+
+    from gearwhine.io.cache import cached_excitation
+    from gearwhine.io.sector_cache import sector_influence_cached
+    from gearwhine.review.demo import _prefetch_excitations
+    from gearwhine.simulate.excitation import compute_excitation
+    from gearwhine.simulate.gearset import load_gearset
+    from gearwhine.simulate.runup import converged_sampling
+
+    monkeypatch.setenv("GEARWHINE_CACHE", str(tmp_path))
+    speeds = np.array([2500.0, 3000.0])
+    pool, pending = _prefetch_excitations("neufond2019", [50.0], speeds, 2000.0,
+                                          use_cache=True)
+    if pool is None:
+        pytest.skip("one CPU: the demo runs every excitation in turn")
+    try:
+        assert pending[50.0].result(timeout=300) > 0
+    finally:
+        pool.shutdown()
+    gs = load_gearset("neufond2019")
+    positions, n_conv, _ = converged_sampling(gs, speeds, 2000.0)
+    kw = dict(torque_nm=50.0, n_positions=positions, n_harmonics_converged=n_conv,
+              body_influence=sector_influence_cached)
+    events: list = []
+    got = cached_excitation(gs, on_event=events.append, **kw)
+    assert [e.status for e in events] == ["hit"]
+    ref = compute_excitation(gs, **kw)
+    for name in ("ste_m", "k_mesh_n_per_m", "load_n"):
+        assert_array_equal(getattr(got, name), getattr(ref, name), err_msg=name)
+    # without the cache (--no-cache) nothing runs aside: every excitation in turn
+    assert _prefetch_excitations("neufond2019", [50.0], speeds, 2000.0,
+                                 use_cache=False) == (None, {})

@@ -112,10 +112,52 @@ def _cache_note(events: list) -> str:
     return " from the cache" if events and events[-1].status == "hit" else ""
 
 
+def _excitation_job(gearset_ref: str, torque_nm: float, speeds: np.ndarray,
+                    fmax_hz: float) -> float:
+    """Compute one torque's excitation into the cache (a worker process); seconds taken.
+
+    ``gearset_ref`` is what the main process loaded the gear set from (a bundled name or a
+    path): the same content, hence the same cache key."""
+    import warnings
+
+    from gearwhine.io.cache import cached_excitation
+    from gearwhine.io.sector_cache import sector_influence_cached
+    from gearwhine.simulate.gearset import load_gearset
+    from gearwhine.simulate.runup import converged_sampling
+
+    t0 = time.perf_counter()
+    gs = load_gearset(gearset_ref)
+    positions, n_conv, _ = converged_sampling(gs, speeds, fmax_hz)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")   # kept in the cache entry, replayed by the main process
+        cached_excitation(gs, torque_nm=torque_nm, n_positions=positions,
+                          n_harmonics_converged=n_conv, body_influence=sector_influence_cached)
+    return time.perf_counter() - t0
+
+
+def _prefetch_excitations(gearset_ref: str, torques: Sequence[float], speeds: np.ndarray,
+                          fmax_hz: float, *, use_cache: bool):
+    """Start the excitations of ``torques`` in one worker process while the main process
+    computes the headline run (its excitation, the modal basis): the contact solves of a
+    torque are independent of everything else. They reach the main process through the
+    cache (atomic entries), so this needs the cache and a second core; otherwise
+    (None, {}): everything runs in turn. Returns (executor, {torque: future})."""
+    import os
+
+    if not use_cache or not torques or (os.cpu_count() or 1) < 2:
+        return None, {}
+    import multiprocessing as mp
+    from concurrent.futures import ProcessPoolExecutor
+
+    ex = ProcessPoolExecutor(max_workers=1, mp_context=mp.get_context("spawn"))
+    return ex, {float(t): ex.submit(_excitation_job, gearset_ref, float(t), speeds, fmax_hz)
+                for t in torques}
+
+
 def _simulate(gs, torque_nm: float, speeds: np.ndarray, sensors: Sequence[tuple[Any, ...]],
               *, modal, model: str, fmax_hz: float, window_width: float, log,
               progress_factory, modulation: str = "transfer", transfers=None,
-              use_cache: bool = True):
+              use_cache: bool = True, prefetched_s: float | None = None):
     """One simulated run-up: (Simulation record, per-sensor lines, modal, excitation, meta)."""
     from gearwhine.io.cache import cached_excitation, cached_modal_basis
     from gearwhine.io.simulation_h5 import Simulation
@@ -142,7 +184,11 @@ def _simulate(gs, torque_nm: float, speeds: np.ndarray, sensors: Sequence[tuple[
                             n_harmonics_converged=n_conv, body_influence=sector_influence_cached,
                             enabled=use_cache, on_event=events.append)
     t1 = time.perf_counter()
-    _log(f"demo: excitation at {torque_nm:g} N*m{_cache_note(events)} ({t1 - t0:.1f} s)", log)
+    if prefetched_s is not None and events and events[-1].status == "hit":
+        note = f" (computed alongside the first run in {prefetched_s:.1f} s)"
+    else:
+        note = f"{_cache_note(events)} ({t1 - t0:.1f} s)"
+    _log(f"demo: excitation at {torque_nm:g} N*m{note}", log)
     if modal is None:
         modal = cached_modal_basis(
             gs, mean_stiffness_n_per_m=exc.mean_stiffness_n_per_m, model=model,
@@ -388,47 +434,62 @@ def run_demo(
     sims = {}
     sim_meta = {}
     sim_paths = []
-    for name in order_names:
-        info = infos[name]
-        rec = load_recording(f"{store}:{name}")
-        # the campaign manifest's sensor positions: angle, axial position, direction
-        sensors = [(c.name, float(c.sensor.angle_deg or 0.0), c.sensor.axial_position_m,
-                    c.sensor.direction or "radial")
-                   for c in rec.channels_of("acceleration")]
-        t0 = time.perf_counter()
-        sim, lines, m_used, _exc, meta = _simulate(
-            gs, info.output_torque_nm, speeds, sensors,
-            modal=None if per_torque_modal else modal, model=model, fmax_hz=fmax_hz,
-            window_width=window_width, log=log, progress_factory=pf, modulation=modulation,
-            transfers=transfers, use_cache=use_cache)
-        if modal is None:
-            modal = m_used
-        if modal_path is not None:
-            meta["modal_from"] = str(modal_path)
-        else:
-            meta["modal_from"] = "own torque" if (per_torque_modal or name == headline) else \
-                f"{infos[headline].output_torque_nm:g} N*m run (reused)"
-        sim_path = out / f"sim_{int(round(info.output_torque_nm)):03d}Nm.h5"
-        write_simulation(sim_path, sim)
-        sim_paths.append(sim_path)
-        sims[name] = sim
-        sim_meta[name] = meta
-        timings[f"simulate {name}"] = time.perf_counter() - t0
-        t0 = time.perf_counter()
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore", UserWarning)
-            meas = analyse_run(rec, kin, options=opt)
-            rate = sweep_rate_at(meas, np.asarray(sim.speed_rpm))
-            sim_ch = {s_[0]: analyse_lines(sim.speed_rpm, f, a, kin, name=s_[0],
-                                           angle_deg=s_[1], options=opt,
-                                           sweep_rate_rpm_s=rate)
-                      for s_, (f, a) in zip(sensors, lines.values(), strict=True)}
-        analyses[name] = meas
-        for ch in meas.channels:
-            comparisons[(name, ch.name)] = compare_channels(ch, sim_ch[ch.name], run=name)
-        timings[f"analyse {name}"] = time.perf_counter() - t0
-        _log(f"demo: compared run {name!r} ({len(meas.channels)} sensors, "
-             f"{time.perf_counter() - t0:.1f} s)", log)
+    headline_torque = infos[headline].output_torque_nm
+    others = sorted({infos[n].output_torque_nm for n in order_names} - {headline_torque})
+    pool, pending = _prefetch_excitations(gs_ref.removeprefix("bundled:"), others, speeds,
+                                          fmax_hz, use_cache=use_cache)
+    try:
+        for name in order_names:
+            info = infos[name]
+            rec = load_recording(f"{store}:{name}")
+            # the campaign manifest's sensor positions: angle, axial position, direction
+            sensors = [(c.name, float(c.sensor.angle_deg or 0.0), c.sensor.axial_position_m,
+                        c.sensor.direction or "radial")
+                       for c in rec.channels_of("acceleration")]
+            t0 = time.perf_counter()
+            fut = pending.pop(float(info.output_torque_nm), None)
+            sim, lines, m_used, _exc, meta = _simulate(
+                gs, info.output_torque_nm, speeds, sensors,
+                modal=None if per_torque_modal else modal, model=model, fmax_hz=fmax_hz,
+                window_width=window_width, log=log, progress_factory=pf, modulation=modulation,
+                transfers=transfers, use_cache=use_cache,
+                prefetched_s=None if fut is None else fut.result())
+            if modal is None:
+                modal = m_used
+            if modal_path is not None:
+                meta["modal_from"] = str(modal_path)
+            else:
+                meta["modal_from"] = "own torque" if (per_torque_modal or name == headline) else \
+                    f"{infos[headline].output_torque_nm:g} N*m run (reused)"
+            sim_path = out / f"sim_{int(round(info.output_torque_nm)):03d}Nm.h5"
+            write_simulation(sim_path, sim)
+            sim_paths.append(sim_path)
+            sims[name] = sim
+            sim_meta[name] = meta
+            timings[f"simulate {name}"] = time.perf_counter() - t0
+            t0 = time.perf_counter()
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore", UserWarning)
+                meas = analyse_run(rec, kin, options=opt)
+                rate = sweep_rate_at(meas, np.asarray(sim.speed_rpm))
+                sim_ch = {s_[0]: analyse_lines(sim.speed_rpm, f, a, kin, name=s_[0],
+                                               angle_deg=s_[1], options=opt,
+                                               sweep_rate_rpm_s=rate)
+                          for s_, (f, a) in zip(sensors, lines.values(), strict=True)}
+            analyses[name] = meas
+            for ch in meas.channels:
+                comparisons[(name, ch.name)] = compare_channels(ch, sim_ch[ch.name], run=name)
+            timings[f"analyse {name}"] = time.perf_counter() - t0
+            _log(f"demo: compared run {name!r} ({len(meas.channels)} sensors, "
+                 f"{time.perf_counter() - t0:.1f} s)", log)
+    except BaseException:
+        if pool is not None:        # an error or Ctrl-C above: do not wait for the worker
+            for proc in list(getattr(pool, "_processes", {}).values()):
+                proc.terminate()    # its cache write is atomic: nothing half-written stays
+            pool.shutdown(wait=False, cancel_futures=True)
+        raise
+    if pool is not None:
+        pool.shutdown(wait=True)
 
     # 4. outputs
     t0 = time.perf_counter()
