@@ -166,12 +166,22 @@ def _excitation(args) -> int:
     out = Path(args.out)
     if out.parent and not out.parent.exists():
         raise ValueError(f"--out {out}: folder {out.parent} does not exist")
-    from gearwhine.io.sector_cache import sector_influence_cached
+    import warnings
 
-    exc = compute_excitation(gs, torque_nm=args.torque_nm, n_positions=args.positions,
-                             n_slices=args.slices, progress=Progress("excitation"),
-                             contact=args.contact, body_coupling=args.body_coupling,
-                             body_influence=sector_influence_cached)
+    from gearwhine.io.sector_cache import sector_influence_cached
+    from gearwhine.simulate.excitation import UnloadedPlanetWarning
+
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", UnloadedPlanetWarning)
+        exc = compute_excitation(gs, torque_nm=args.torque_nm, n_positions=args.positions,
+                                 n_slices=args.slices, progress=Progress("excitation"),
+                                 contact=args.contact, body_coupling=args.body_coupling,
+                                 body_influence=sector_influence_cached)
+    for w in caught:  # an unloaded planet: one line each, as `gearwhine simulate` says it
+        if issubclass(w.category, UnloadedPlanetWarning):
+            print(f"gearwhine excitation: warning: {w.message}", file=sys.stderr)
+        else:
+            warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
     write_excitation(out, exc)
     n = exc.n_planets
     h = exc.harmonics(6)
@@ -179,8 +189,16 @@ def _excitation(args) -> int:
     print(f"excitation of {gs.name} at {exc.torque_nm:g} N m -> {out}")
     print(f"  contact {d.get('contact')}, body coupling {d.get('body_coupling')}, "
           f"{exc.n_positions} positions, {exc.load_distribution_n.shape[-1]} slices")
+    loaded = loaded_meshes(exc)
     for j in range(exc.n_meshes):
         kind = "sun-planet" if j < n else "ring-planet"
+        if not loaded[j]:
+            # an unloaded planet's mesh: no contact anywhere, so its approach (STE) is not
+            # defined by the contact and the dynamics give it no spring; printing the solver's
+            # placeholder as an STE would be a wrong number
+            print(f"  mesh {j} ({kind} {j % n}): separated, carries no load at "
+                  f"{exc.torque_nm:g} N m (no STE, no mesh spring)")
+            continue
         amps = " ".join(f"{a * 1e9:.1f}" for a in h.amplitude[j])
         print(f"  mesh {j} ({kind} {j % n}): mean STE {exc.mean_ste_m[j] * 1e6:.4f} um, mean "
               f"stiffness {exc.mean_stiffness_n_per_m[j] / 1e6:.2f} N/um, mean load "
@@ -195,19 +213,35 @@ def _excitation(args) -> int:
     return 0
 
 
+def loaded_meshes(exc):
+    """(2N,) bool: meshes that carry load at some sun position (False: an unloaded planet's
+    separated mesh, whose STE the contact does not define)."""
+    import numpy as np
+
+    return np.any(np.asarray(exc.load_n) > 0, axis=1)
+
+
 def harmonic_content_lines(exc) -> list[str]:
     """The STE harmonic content printed by ``gearwhine excitation``: rms amplitude per band of
-    mesh harmonics (sun-planet and ring-planet mesh of planet 0), the bands' share of the
-    fluctuation, the extended-contact length and the sampling criterion."""
+    mesh harmonics (sun-planet and ring-planet mesh of the first loaded planet), the bands'
+    share of the fluctuation, the extended-contact length and the sampling criterion."""
     import numpy as np
 
     n = exc.n_planets
+    loaded = loaded_meshes(exc)
     hmax = exc.n_positions // 2 - 1
     h = exc.harmonics(hmax).amplitude
     bands = [(1, 1), (2, 10), (11, 20), (21, 60), (61, 100), (101, hmax)]
     out = ["  STE harmonic content (rms amplitude of each band of mesh harmonics, nm; share of "
            "the fluctuation power):"]
-    for j, kind in ((0, "sun-planet"), (n, "ring-planet")):
+    for first, kind in ((0, "sun-planet"), (n, "ring-planet")):
+        ok = np.flatnonzero(loaded[first:first + n])
+        if ok.size == 0:
+            out.append(f"    {kind}: every mesh separated")
+            continue
+        j = first + int(ok[0])
+        if ok[0] != 0:
+            kind = f"{kind} (planet {ok[0]}; planet 0 separated)"
         tot = float(np.sum(h[j] ** 2)) or 1.0
         cells = []
         for a, b in bands:
@@ -265,7 +299,10 @@ def _plots(exc, folder: Path, name: str) -> list[Path]:
         plt.close(fig)
         written.append(path)
 
-    _curves(exc.ste_m * 1e6, "STE [um]", "ste.png",
+    sep = ~loaded_meshes(exc)
+    for j in np.flatnonzero(sep):
+        labels[j] += " (separated: no STE)"
+    _curves(np.where(sep[:, None], np.nan, exc.ste_m * 1e6), "STE [um]", "ste.png",
             f"{name}: static transmission error at {exc.torque_nm:g} N m")
     _curves(exc.k_mesh_n_per_m / 1e6, "mesh stiffness [N/um]", "stiffness.png",
             f"{name}: mesh stiffness dF/dSTE (eq. 19)")
@@ -276,7 +313,8 @@ def _plots(exc, folder: Path, name: str) -> list[Path]:
     width = 0.8 / exc.n_meshes
     for j in range(exc.n_meshes):
         off = (j - exc.n_meshes / 2 + 0.5) * width
-        axes[0].bar(hs.order + off, hs.amplitude[j] * 1e9, width, color=colors[j],
+        axes[0].bar(hs.order + off, np.where(sep[j], 0.0, hs.amplitude[j] * 1e9), width,
+                    color=colors[j],
                     alpha=0.5 + 0.5 * (j % n == 0), label=labels[j])
         axes[1].bar(hk.order + off, hk.amplitude[j] / 1e6, width, color=colors[j],
                     alpha=0.5 + 0.5 * (j % n == 0), label=labels[j])

@@ -86,3 +86,35 @@ def test_the_chain_runs_on_with_an_unloaded_planet(tmp_path, capsys) -> None:
         lw = np.asarray(f["lw_db"][()]) if "lw_db" in f else None
     if lw is not None:
         assert np.all(np.isfinite(lw))
+
+
+def test_excitation_cli_names_separated_meshes_instead_of_an_ste(tmp_path, capsys) -> None:
+    # a separated mesh has no contact anywhere: its "STE" would be the solver's placeholder
+    # (tens of um of fluctuation from the clearance bookkeeping); the CLI must not print it as
+    # an STE nor let it into the harmonic content, which comes from the loaded planet
+    from gearwhine.cli import main
+
+    text = bundled_gearset_path("neufond2019").read_text(encoding="utf-8")
+    old = "planet_position_error_um = [0.0, 0.0, 0.0]"
+    assert old in text
+    gs = tmp_path / "lag.toml"
+    gs.write_text(text.replace(old, "planet_position_error_um = [0.0, 30.0, 0.0]"))
+    assert main(["excitation", str(gs), "--torque-nm", "100", "--positions", "32",
+                 "--slices", "6", "--out", str(tmp_path / "e.h5"),
+                 "--plot", str(tmp_path / "p")]) == 0
+    cap = capsys.readouterr()
+    warn = [ln for ln in cap.err.splitlines() if "carries no load" in ln]
+    # one line each, no Python warning format (file:line: Category: ...)
+    assert len(warn) == 2 and all(ln.startswith("gearwhine excitation: warning: ")
+                                  for ln in warn), cap.err
+    assert "UnloadedPlanetWarning" not in cap.err
+    lines = cap.out.splitlines()
+    for j in (0, 2, 3, 5):                     # planets 0 and 2 (0-based), both meshes
+        row = next(ln for ln in lines if ln.strip().startswith(f"mesh {j} "))
+        assert "separated" in row and "mean STE" not in row, row
+    for j in (1, 4):
+        row = next(ln for ln in lines if ln.strip().startswith(f"mesh {j} "))
+        assert "mean STE" in row and "mean load 1051" in row, row   # F_T / 1 planet
+    content = [ln for ln in lines if ln.strip().startswith(("sun-planet", "ring-planet"))]
+    assert len(content) == 2 and all("(planet 1; planet 0 separated)" in ln for ln in content)
+    assert (tmp_path / "p" / "ste.png").stat().st_size > 10_000
