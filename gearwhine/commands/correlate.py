@@ -72,13 +72,18 @@ def _add_trust_options(p: argparse.ArgumentParser) -> None:
     """Options of #13: constant speed, tacho-less trust, envelope, reader options."""
     p.add_argument("--rpm", type=float,
                    help="constant speed of --tacho-shaft, rpm (no tacho: e.g. a nominal speed)")
+    add_speed_trust_options(p)
+    add_reader_options(p)
+
+
+def add_speed_trust_options(p: argparse.ArgumentParser) -> None:
+    """--frame-s and --min-confidence of a tacho-less speed (--track-order)."""
     p.add_argument("--frame-s", type=float,
                    help="--track-order: analysis frame of the speed ridge, s (default 0.16 s, "
                    "longer when needed to put 16 bins across --rpm-range)")
     p.add_argument("--min-confidence", type=float, default=0.5,
                    help="--track-order: drop rows whose speed confidence (0-1: ridge "
                    "prominence over the local floor x continuity) is below this (default 0.5)")
-    add_reader_options(p)
 
 
 def add_reader_options(p: argparse.ArgumentParser, *, envelope: bool = True) -> None:

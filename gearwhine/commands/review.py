@@ -39,16 +39,13 @@ def register(sub) -> None:
                    "channel's, else 1)")
     p.add_argument("--track-order", type=float,
                    help="no tacho: follow this sun order in --channel (e.g. the mesh order "
-                   "Zs Zr / (Zs + Zr) = 21.76 for the seed set); its per-frame confidence is "
+                   "Zs Zr / (Zs + Zr) = 21.6 for the seed set); its per-frame confidence is "
                    "logged on the timeline as /rpm_confidence")
     p.add_argument("--rpm-range", help="LO,HI search range of --track-order, sun rpm")
-    p.add_argument("--frame-s", type=float,
-                   help="--track-order: analysis frame of the speed ridge, s (default 0.16 s, "
-                   "longer when needed to put 16 bins across --rpm-range)")
-    p.add_argument("--min-confidence", type=float, default=0.5,
-                   help="--track-order: leave out frames whose speed confidence (0-1) is "
-                   "below this (default 0.5)")
     p.add_argument("--rpm", type=float, help="no tacho: constant sun speed, rpm")
+    from gearwhine.commands.correlate import add_speed_trust_options
+
+    add_speed_trust_options(p)
     p.add_argument("--gearset", default=None, help="gear-set TOML or bundled name (default: "
                    "the simulation's, else the recording's metadata, else neufond2019)")
     p.add_argument("--max-freq-hz", type=float, default=10_000.0, help="top of the waterfalls")

@@ -14,6 +14,8 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
+from tests.lumped_ring import kernel, ring_housing
+
 SCRIPT = (Path(__file__).resolve().parents[2] / "campaigns" / "neufond2019-virtual-bench"
           / "make_virtual_bench.py")
 
@@ -105,40 +107,15 @@ N = 3
 PSI = 2 * np.pi * np.arange(N) / N
 
 
-def _ring_housing(n_nodes: int = 24):
-    """Scalar (radial) ring of point masses with neighbour springs, a weak foundation and two
-    stiff feet at 210 / 330 deg (not axisymmetric). Returns (omega, zeta, phi, node angles)."""
-    m, kc, kg, kfoot = 0.5, 4e8, 2e7, 5e9
-    th = 2 * np.pi * np.arange(n_nodes) / n_nodes
-    k = np.zeros((n_nodes, n_nodes))
-    for i in range(n_nodes):
-        j = (i + 1) % n_nodes
-        k[[i, j], [i, j]] += kc
-        k[i, j] -= kc
-        k[j, i] -= kc
-        k[i, i] += kg
-    for a in (210.0, 330.0):
-        k[int(round(a / 360.0 * n_nodes)) % n_nodes, int(round(a / 360.0 * n_nodes)) % n_nodes] \
-            += kfoot
-    w2, v = np.linalg.eigh(k / m)
-    return np.sqrt(w2), np.full(n_nodes, 0.02), v / np.sqrt(m), th
-
-
-def _kernel(theta, nodes, kappa=4.0):
-    """Smooth spreading of a force at ring angle theta over the nodes (weights sum to 1)."""
-    e = np.exp(kappa * np.cos(np.subtract.outer(np.atleast_1d(theta), nodes)))
-    return e / e.sum(axis=-1, keepdims=True)
-
-
 @pytest.fixture(scope="module")
 def ring():
-    return _ring_housing()
+    return ring_housing(feet=True)
 
 
 def _influence(ring, sensor_node, n_grid=64):
     omega, zeta, phi, nodes = ring
     grid = 2 * np.pi * np.arange(n_grid) / n_grid
-    rho = _kernel(grid, nodes) @ phi  # (n_grid, K): each mode's participation at the load
+    rho = kernel(grid, nodes) @ phi  # (n_grid, K): each mode's participation at the load
     return grid, rho, {"theta": grid, "dyn": {"ring_mesh_force": phi[sensor_node] * rho},
                        "res": {"ring_mesh_force": np.zeros(n_grid)}}
 

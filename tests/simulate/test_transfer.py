@@ -24,43 +24,17 @@ from gearwhine.simulate.transfer import (
     transfer_from_modal_basis,
     transfer_from_table,
 )
+from tests.lumped_ring import kernel, ring_housing
 
 N = 3
 PSI = 2 * np.pi * np.arange(N) / N
 
 
 # ------------------------------------------------------------------ a lumped ring housing
-def _ring_housing(feet: bool, n_nodes: int = 24):
-    """Scalar (radial) ring of point masses with neighbour springs and a weak foundation; two
-    stiff feet at 210 / 330 deg break the axisymmetry. Returns (omega, zeta, phi, node angles).
-    """
-    m, kc, kg, kfoot = 0.5, 4e8, 2e7, 5e9
-    th = 2 * np.pi * np.arange(n_nodes) / n_nodes
-    k = np.zeros((n_nodes, n_nodes))
-    for i in range(n_nodes):
-        j = (i + 1) % n_nodes
-        k[[i, j], [i, j]] += kc
-        k[i, j] -= kc
-        k[j, i] -= kc
-        k[i, i] += kg
-    if feet:
-        for a in (210.0, 330.0):
-            i = int(np.argmin(np.abs(np.angle(np.exp(1j * (th - np.radians(a)))))))
-            k[i, i] += kfoot
-    w2, v = np.linalg.eigh(k / m)
-    return np.sqrt(w2), np.full(n_nodes, 0.02), v / np.sqrt(m), th
-
-
-def _kernel(theta, nodes, kappa=4.0):
-    """Smooth load spreading of a force at ring angle theta over the nodes (weights sum 1)."""
-    e = np.exp(kappa * np.cos(np.subtract.outer(np.atleast_1d(theta), nodes)))
-    return e / e.sum(axis=-1, keepdims=True)  # (n_theta, n_nodes)
-
-
 def _ring_transfer(omega, zeta, phi, nodes, sensor_nodes, n_grid=64):
     """The module's AngularTransfer of the lumped ring (modal form, no static residual)."""
     grid = 2 * np.pi * np.arange(n_grid) / n_grid
-    rho = _kernel(grid, nodes) @ phi  # (n_grid, K): mode's input participation at theta
+    rho = kernel(grid, nodes) @ phi  # (n_grid, K): mode's input participation at theta
     orders, rho_k = angular_fourier(rho, grid)  # (n_k, K)
     c = phi[sensor_nodes][:, None, :] * rho_k[None]  # (n_s, n_k, K)
     return AngularTransfer(path="ring_mesh_force", sensor_names=tuple(
@@ -86,7 +60,7 @@ def _brute_force(omega, zeta, phi, nodes, sensor_node, forces, psi, zr, fc, n_re
         for n in range(forces.shape[0]):
             theta = psi[n] + 2 * np.pi * fc * t  # planet n's ring angle at each sample
             fn = 2 * (forces[n] @ np.exp(1j * np.outer(p, omega_m * t))).real - forces[n, 0].real
-            u += (_kernel(theta, nodes) @ phi).T * fn[None, :]  # modal input, sample by sample
+            u += (kernel(theta, nodes) @ phi).T * fn[None, :]  # modal input, sample by sample
         uk = np.fft.rfft(u, axis=1) / n_t
         bins = np.arange(uk.shape[1])
         w = 2 * np.pi * bins / n_rev * fc  # each bin at its own fixed-frame frequency
@@ -96,7 +70,7 @@ def _brute_force(omega, zeta, phi, nodes, sensor_node, forces, psi, zr, fc, n_re
         x_t = np.zeros(n_t)
         for n in range(forces.shape[0]):
             theta = psi[n] + 2 * np.pi * fc * t
-            rho = _kernel(theta, nodes) @ phi  # (n_t, K)
+            rho = kernel(theta, nodes) @ phi  # (n_t, K)
             for pp in range(1, forces.shape[1]):
                 wp = pp * omega_m
                 hm = 1.0 / (omega**2 - wp**2 + 2j * zeta * omega * wp)
@@ -115,7 +89,7 @@ def _identical(rng, zr, p=3):
 
 @pytest.fixture(scope="module")
 def feet_ring():
-    return _ring_housing(feet=True)
+    return ring_housing(feet=True)
 
 
 # ------------------------------------------------------------------ the selection rule
@@ -203,7 +177,7 @@ def test_table_transfer_matches_the_modal_one(feet_ring):
     freq = np.arange(0.0, 12_000.0, 2.0)
     w = 2 * np.pi * freq
     hm = 1.0 / (omega[None] ** 2 - w[:, None] ** 2 + 2j * zeta * omega * w[:, None])  # (F, K)
-    rho = _kernel(theta, nodes) @ phi  # (36, K)
+    rho = kernel(theta, nodes) @ phi  # (36, K)
     acc = -(w**2)[None, None] * np.einsum("sk,mk,fk->smf", phi[[0, 9]], rho, hm)
     tab = transfer_from_table(theta, freq, acc, ["s0", "s9"])
     assert_allclose(tab.angular_order, modal.angular_order)
@@ -359,7 +333,7 @@ def _table_arrays(feet_ring, quantity="acceleration"):
     freq = np.arange(0.0, 12_000.0, 5.0)
     w = 2 * np.pi * freq
     hm = 1.0 / (omega[None] ** 2 - w[:, None] ** 2 + 2j * zeta * omega * w[:, None])
-    rho = _kernel(np.radians(theta_deg), nodes) @ phi
+    rho = kernel(np.radians(theta_deg), nodes) @ phi
     disp = np.einsum("sk,mk,fk->smf", phi[[0, 4]], rho, hm)  # m/N
     return theta_deg, freq, (disp if quantity == "displacement" else -(w**2) * disp)
 
