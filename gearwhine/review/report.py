@@ -39,6 +39,7 @@ figure{margin:1em 0} figure img{max-width:100%;border:1px solid #ddd}
 figcaption{font-size:.9em;color:#444;margin-top:.3em}
 .meta td{text-align:left;vertical-align:top} .meta td.key{font-weight:600;white-space:nowrap}
 footer{margin-top:2em;font-size:.8em;color:#666}
+.wide{overflow-x:auto;max-width:100%}
 """
 
 
@@ -82,13 +83,15 @@ def _table_html(df: pd.DataFrame) -> str:
         df = df.reset_index()
     # values as given (callers round them, e.g. review.comparison.presentable_table); up to
     # 6 significant digits, never an exponent for ordinary magnitudes
-    return df.to_html(border=0, na_rep="–", float_format=_float_text, escape=True,
-                      index=False)
+    # wide score tables scroll sideways inside the page instead of running off its edge
+    return ('<div class="wide">' + df.to_html(border=0, na_rep="–", float_format=_float_text,
+                                              escape=True, index=False) + "</div>")
 
 
 def _float_text(v: float) -> str:
     if not math.isfinite(v):
         return str(v)
+    v = v + 0.0  # -0.0 (a rounded tiny negative) reads as 0
     if v != 0 and (abs(v) >= 1e6 or abs(v) < 1e-3):
         return f"{v:.4g}"
     return f"{round(v, 6):.6g}" if abs(v) < 1e5 else f"{v:.0f}"

@@ -63,3 +63,13 @@ def test_report_order_headline_table_figures_details_metadata():
     pos = [html.index(s) for s in ("<h3>head</h3>", "<figure>", "<h3>detail</h3>",
                                    "<h2>meta</h2>")]
     assert pos == sorted(pos)
+
+
+def test_score_tables_scroll_and_never_print_negative_zero(tmp_path):
+    df = pd.DataFrame({"run": ["a", "b"], "frequency_shift_hz [Hz]": [-0.0, -0.3],
+                       **{f"metric_{i}": [1.0, 2.0] for i in range(30)}})
+    html = render_report(title="t", tables={"summary": df})
+    cell = html.split("frequency_shift_hz [Hz]</th>")[1]
+    assert "<td>-0</td>" not in html and "<td>0</td>" in cell and "<td>-0.3</td>" in cell
+    # a 32-column table stays inside the page: it scrolls sideways in its own box
+    assert '<div class="wide"><table' in html and ".wide{overflow-x:auto" in html
