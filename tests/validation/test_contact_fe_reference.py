@@ -180,8 +180,8 @@ def setup():
     # 30 um along the flank, 10 graded columns: converged to 0.9 % (15 um / 16 columns and
     # 10 um / 20 columns lower the STE by 0.1 % and 0.3 % in double contact, 0.8 % and 0.9 % in
     # single contact: positions 8 and 48 of 64, re-measured in the physics review; the
-    # reference only gets stiffer with refinement, so the model's 1-4 % deficit is 1-2 % at
-    # 10 um)
+    # reference only gets stiffer with refinement, so the model's 1-4 % deficit shrinks by
+    # 0.2-0.9 % on the 10 um mesh: 2.5 -> 2.3 % and 1.9 -> 1.0 % at those positions)
     kw = dict(h_fine=30e-6, n_c=10, n_body=7)
     bs = _Body(geo.sun, at, gs.sun.bore_diameter_m / 2, {0, 1, 26}, gs.sun.material, **kw)
     bp = _Body(geo.planet, at, gs.planet.bore_diameter_m / 2, {0, 1, 39}, gs.planet.material,
