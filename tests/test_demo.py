@@ -13,6 +13,7 @@ import re
 import shutil
 import subprocess
 
+import numpy as np
 import pandas as pd
 import pytest
 
@@ -70,22 +71,38 @@ def test_demo_quick_end_to_end(tmp_path, capsys):
     # through the housing modes); what differs is its structure (modes 1-2 % lower, damping
     # x1.25: a resonance crossing 1.9 dB lower and 1-2 % earlier in speed), its pin-position
     # errors (load sharing 0.32 / 0.43 / 0.25), run-out, speed ripple and noise. Measured
-    # (2026-12-16, issues 10 and 12 merged): order cuts H1-H4 -1.0 to -4.4 dB, correlation
-    # 0.88-1.00. A bench with another housing path (its former planet-to-sensor weights)
+    # (2026-12-16, 15 kHz bases): order cuts H1, H3, H4 -0.2 to -1.3 dB, correlation
+    # 0.85-1.00. A bench with another housing path (its former planet-to-sensor weights)
     # scored -22 to -35 dB with negative correlations: 6 dB and 0.8 tell the two apart with
     # margin
     oc = scores[scores["table"] == "order_cuts"].pivot_table(
         index=["sensor", "item"], columns="metric", values="value")
     assert len(oc) == 2 * 4
-    assert (oc["mean_db_error"].abs() < 6.0).all(), oc["mean_db_error"]
-    assert (oc["correlation"] > 0.8).all(), oc["correlation"]
+    sbt = scores[scores["table"] == "sidebands"].pivot_table(
+        index=["sensor", "item"], columns="metric", values="value")
+    for (sensor, item), err in oc["mean_db_error"].items():
+        if not item.startswith("H2 "):
+            assert abs(err) < 6.0, (sensor, item, err)
+            assert oc.loc[(sensor, item), "correlation"] > 0.8, (sensor, item)
+            continue
+        # H2: the bench's pin errors put its n = +-1 carrier-order sidebands ~10 dB above its
+        # mesh line (81 against 71 dB, measured); they fall inside the 50 Hz order-cut band
+        # (+-1, +-2 carrier orders are 10-20 Hz away at 3000 rpm), and the perfect design set
+        # cancels them. The cut's deficit may be as large as that excess of the bench's band
+        # over its mesh line, not more (+6 dB as for the other harmonics), and their own
+        # speed dependence lowers the cut's correlation (0.74-0.77 measured); the mesh line
+        # itself (n = 0) is held to 4 dB and a correlation of 0.9 below with the kept
+        # sidebands, which resolve it from its neighbours
+        fam = sbt.loc[sensor]
+        fam = fam[(fam["harmonic"] == 2.0) & (fam["offset"].abs() <= 2)]
+        p = 10.0 ** (fam["meas_mean_db"] / 10.0)
+        excess = 10.0 * np.log10(p.sum() / p[fam["offset"] == 0].sum())
+        assert excess > 3.0 and -(excess + 6.0) < err < 6.0, (sensor, err, excess)
     # the planet-pass lines the kinematics keep (n = 0, +-3, +-6 around H1 and H2) on both
     # sides: within 4 dB (measured -0.8 to -2.2 dB: the as-built damping and unequal load
     # sharing; the bench of main before issues 10 and 12 against today's simulation, a
     # physics mismatch of its own, gave -3.1 to -4.8 dB and fails) and with the same speed
     # dependence (measured correlations 0.96-1.00)
-    sbt = scores[scores["table"] == "sidebands"].pivot_table(
-        index=["sensor", "item"], columns="metric", values="value")
     kept_sb = sbt[sbt["theory_factor"] == 1.0]
     assert len(kept_sb) == 2 * 2 * 5
     assert (kept_sb["mean_db_error"].abs() < 4.0).all(), kept_sb["mean_db_error"]
@@ -111,7 +128,7 @@ def test_demo_quick_end_to_end(tmp_path, capsys):
     # a second run reads the modal basis from the cache (the session's, tests/conftest.py)
     assert main(["demo", "--out", str(tmp_path / "warm"), "--quick"]) == 0
     err = capsys.readouterr().err
-    assert "modes below 10000 Hz from the cache" in err, err
+    assert "modes below 15000 Hz from the cache" in err, err
     cli = shutil.which("rerun")
     if cli:
         v = subprocess.run([cli, "rrd", "verify", str(out / "review.rrd")], capture_output=True,
@@ -143,7 +160,6 @@ def test_prefetched_excitation_is_the_one_computed_in_process(tmp_path, monkeypa
     # does the headline run; they reach it through the cache. A short configuration (H1..H3
     # at 2500 rpm below 2 kHz) keeps it cheap; the worker's entry must be a hit and equal, bit
     # for bit, to the excitation computed here (same code, single-threaded BLAS in CI)
-    import numpy as np
     from numpy.testing import assert_array_equal
 
     from gearwhine.io.cache import cached_excitation

@@ -620,8 +620,11 @@ TRUTH = {
     # (mounting on the bench), other modes 1 % below; damping 1.25 x the design model's
     "housing_frequency_factor": 0.98,
     "gear_frequency_factor": 0.99,
-    # the modes above the 10 kHz basis (gear-set modes) enter through their static mesh
-    # compliance (residual flexibility, as in the simulation); as built they are 1 % lower too
+    # the coupled basis keeps every mode below 15 kHz (1.5 x the 10 kHz band, the
+    # simulation's rule: gearwhine.simulate.runup.basis_fmax_hz; 14 and 18 kHz bases give Lw
+    # within 0.3 dB); the modes above it enter through their static mesh compliance (residual
+    # flexibility, as in the simulation); as built they are 1 % lower too
+    "modal_basis_fmax_hz": 15000.0,
     "residual_frequency_factor": 0.99,
     "damping_factor": 1.25,
     # the housing path: planets' mesh inputs as moving loads on the fixed housing, through
@@ -668,7 +671,7 @@ TRUTH_NOTES = {
                         "on both meshes of each planet (lines at the planets' spin orders)",
     "housing_frequency_factor": "as-built natural frequencies of the housing modes / design",
     "gear_frequency_factor": "as-built natural frequencies of the other modes / design",
-    "residual_frequency_factor": "the modes above the 10 kHz basis (static residual of the "
+    "residual_frequency_factor": "the modes above the 15 kHz basis (static residual of the "
                                  "meshes and of the sensors' transfer) as built: compliance "
                                  "/ factor^2",
     "damping_factor": "as-built modal damping ratios / design (0.02)",
@@ -722,7 +725,8 @@ def simulate_run(torque_nm: float, truth=TRUTH, *, duration_s: float | None = No
         from gearwhine.simulate.modal import build_modal_basis
 
         basis = build_modal_basis(gs, mean_stiffness_n_per_m=exc.mean_stiffness_n_per_m,
-                                  model="full", fmax_hz=10_000.0, sensors=sensors)
+                                  model="full", fmax_hz=truth["modal_basis_fmax_hz"],
+                                  sensors=sensors)
     # as-built structure: frequency and damping factors (the design model is the simulation's)
     keep = np.asarray(basis.freq_hz) > 5.0  # rigid-body modes carry no mesh deflection
     kinds = np.asarray(basis.mode_type)[keep]

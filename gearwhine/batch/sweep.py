@@ -139,9 +139,11 @@ class SweepReport:
 # --------------------------------------------------------------------------------------------
 def _build_modal(gs: Any, exc: Any, settings: Any) -> Any:
     from gearwhine.simulate.modal import build_modal_basis
+    from gearwhine.simulate.runup import basis_fmax_hz
 
+    # the same basis rule as `gearwhine simulate`: modes up to 1.5 f_max
     return build_modal_basis(gs, mean_stiffness_n_per_m=exc.mean_stiffness_n_per_m,
-                             model=settings.model, fmax_hz=settings.fmax_hz)
+                             model=settings.model, fmax_hz=basis_fmax_hz(settings.fmax_hz))
 
 
 def setup_sweep(spec: SweepSpec) -> SweepSetup:

@@ -41,7 +41,11 @@ def register(sub) -> None:
     p.add_argument("--model", choices=("lumped", "full"), default="full",
                    help="modal model: lumped gear set, or gear set + FE housing (default)")
     p.add_argument("--fmax-hz", type=float, default=10_000.0,
-                   help="every mode below this frequency is kept (default 10000)")
+                   help="top of the response band: waterfall, mesh harmonics, housing transfer "
+                   "(default 10000); the modal basis keeps every mode below --basis-fmax-hz")
+    p.add_argument("--basis-fmax-hz", type=float, default=None,
+                   help="modal basis cut-off, Hz (default 1.5 x --fmax-hz: modes just above "
+                   "the band still respond inside it; give --fmax-hz here for the old basis)")
     p.add_argument("--harmonics", type=int, default=None,
                    help="mesh harmonics P of the spectral solver (default: those below "
                         "--fmax-hz at the lowest speed, at most 128; with --positions N: "
@@ -218,8 +222,11 @@ def _run(args) -> int:
         else:
             warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
     sensor = ("housing", args.sensor_angle_deg, axial_m, args.sensor_direction)
+    from gearwhine.simulate.runup import basis_fmax_hz
+
+    f_basis = basis_fmax_hz(args.fmax_hz, args.basis_fmax_hz)
     modal = cached_modal_basis(gs, mean_stiffness_n_per_m=exc.mean_stiffness_n_per_m,
-                               model=args.model, fmax_hz=args.fmax_hz, sensors=[sensor],
+                               model=args.model, fmax_hz=f_basis, sensors=[sensor],
                                progress=Progress("modes") if args.model == "full" else None,
                                enabled=use_cache, on_event=cache_logger("simulate"))
     ac = acoustic_setup(gs)
@@ -259,7 +266,8 @@ def _run(args) -> int:
     wf = np.where(bad[:, None], np.nan, whine.waterfall)
     meta = {
         "gearset_source": str(gs.source), "torque_nm": args.torque_nm, "model": args.model,
-        "fmax_hz": args.fmax_hz, "n_modes": int(modal.n_modes), "method": args.method,
+        "fmax_hz": args.fmax_hz, "basis_fmax_hz": f_basis, "n_modes": int(modal.n_modes),
+        "method": args.method,
         "stability": args.stability, "window_width": args.window_width,
         "modulation": args.modulation, "dte_basis": whine.dte_basis,
         "modulation_description": args.modulation_description,

@@ -206,12 +206,15 @@ def _simulate(gs, torque_nm: float, speeds: np.ndarray, sensors: Sequence[tuple[
         note = f"{_cache_note(events)} ({t1 - t0:.1f} s)"
     _log(f"demo: excitation at {torque_nm:g} N*m{note}", log)
     if modal is None:
+        from gearwhine.simulate.runup import basis_fmax_hz
+
+        f_basis = basis_fmax_hz(fmax_hz)      # modes above the band respond inside it
         modal = cached_modal_basis(
             gs, mean_stiffness_n_per_m=exc.mean_stiffness_n_per_m, model=model,
-            fmax_hz=fmax_hz, sensors=list(sensors), enabled=use_cache, on_event=events.append,
+            fmax_hz=f_basis, sensors=list(sensors), enabled=use_cache, on_event=events.append,
             progress=progress_factory(f"demo: modal basis ({model})") if model == "full"
             else None)
-        _log(f"demo: modal basis ({model}, {modal.freq_hz.size} modes below {fmax_hz:g} Hz"
+        _log(f"demo: modal basis ({model}, {modal.freq_hz.size} modes below {f_basis:g} Hz"
              f"{_cache_note(events)}, {time.perf_counter() - t1:.1f} s)", log)
     t2 = time.perf_counter()
     dte_basis = auto_dte_basis(modal, modulation)
@@ -534,7 +537,8 @@ def run_demo(
                          modulation, window_width, transfer_text),
                      "modal basis": f"{modal_source}, {modal.freq_hz.size} modes",
                      "modal damping": f"{float(np.median(modal.zeta)):.3g} (median)",
-                     "modal model, f_max": f"{model}, {fmax_hz:g} Hz",
+                     "modal model, f_max": f"{model}, {fmax_hz:g} Hz (basis to "
+                                            f"{modal.fmax_hz:g} Hz)",
                      "excitation": f"{gs.model.n_positions} sun positions per mesh period",
                      "spectral solver": "gmres, "
                      f"P = {int(np.max(sims[headline].harmonic))} mesh harmonics, "

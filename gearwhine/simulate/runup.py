@@ -29,6 +29,8 @@ from gearwhine.simulate.modulation import ModulatedSpectrum, modulated_spectrum
 from gearwhine.simulate.spectral import Method, Stability, solve_parametric_sweep
 
 __all__ = [
+    "BASIS_FACTOR",
+    "basis_fmax_hz",
     "converged_sampling",
     "RunUp",
     "run_up",
@@ -75,6 +77,43 @@ def mesh_frequency_hz(speed_rpm: ArrayLike, zs: int, zr: int) -> NDArray[np.floa
 
 #: Most speeds one sweep may ask for (each is a spectral solve of the whole model).
 MAX_SPEEDS = 100_000
+
+
+#: Modal basis of the response chain: modes up to this multiple of the response band's top.
+BASIS_FACTOR = 1.5
+
+
+def basis_fmax_hz(fmax_hz: float, basis_fmax: float | None = None) -> float:
+    """Cut-off of the modal basis for responses up to ``fmax_hz``: ``basis_fmax`` when given,
+    else ``BASIS_FACTOR * fmax_hz``.
+
+    Modes just above the response band still respond dynamically inside it (their resonance
+    skirts); the static residual of the truncated modes is exact only far below them. Measured
+    on the seed set (full model, 100 N m, 2000-3000 rpm, 2026-12-16): Lw with a 10 kHz basis
+    is 1.6-4.2 dB below a 14 kHz one (its sun-side modes at 10.0, 11.4, 11.9 kHz enter only as
+    static compliance), while 14 and 18 kHz agree within 0.3 dB; 1.5 f_max is the usual rule
+    of modal truncation (e.g. 1.5-2 x the highest excitation frequency).
+
+    Parameters
+    ----------
+    fmax_hz : float
+        Top of the response band, Hz (> 0).
+    basis_fmax : float, optional
+        Explicit cut-off, Hz (>= fmax_hz).
+
+    Returns
+    -------
+    float
+        Hz.
+    """
+    if not (math.isfinite(fmax_hz) and fmax_hz > 0):
+        raise GearwhineInputError(f"fmax_hz={fmax_hz!r} must be > 0")
+    if basis_fmax is None:
+        return BASIS_FACTOR * float(fmax_hz)
+    if not (math.isfinite(basis_fmax) and basis_fmax >= fmax_hz):
+        raise GearwhineInputError(f"basis cut-off {basis_fmax!r} Hz must be >= the response "
+                                  f"band's top {fmax_hz:g} Hz")
+    return float(basis_fmax)
 
 
 def converged_sampling(gearset: Any, speeds_rpm: ArrayLike, fmax_hz: float,
