@@ -159,6 +159,9 @@ def _run(args) -> int:
 
     for name in ("torque-nm", "duration-s", "sample-rate-hz", "fmax-hz", "freq-resolution-hz"):
         _positive(name, getattr(args, name.replace("-", "_")))
+    from gearwhine.simulate.runup import basis_fmax_hz
+
+    f_basis = basis_fmax_hz(args.fmax_hz, args.basis_fmax_hz)   # checked before any work
     if args.harmonics is not None and args.harmonics < 1:
         raise GearwhineInputError(f"--harmonics={args.harmonics} must be >= 1")
     if args.duration_s is not None and args.recording is None:
@@ -222,9 +225,6 @@ def _run(args) -> int:
         else:
             warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
     sensor = ("housing", args.sensor_angle_deg, axial_m, args.sensor_direction)
-    from gearwhine.simulate.runup import basis_fmax_hz
-
-    f_basis = basis_fmax_hz(args.fmax_hz, args.basis_fmax_hz)
     modal = cached_modal_basis(gs, mean_stiffness_n_per_m=exc.mean_stiffness_n_per_m,
                                model=args.model, fmax_hz=f_basis, sensors=[sensor],
                                progress=Progress("modes") if args.model == "full" else None,

@@ -279,3 +279,15 @@ def test_lumped_seed_set_housing_is_flagged_as_rounding() -> None:
         whine_r = ru.simulate_whine(rigid, exc, modal_r, [2000.0], critical_hz=700.0,
                                     n_harmonics=16, stability="none")
     assert max(whine_r.housing_level) < 1e-12
+
+
+def test_modal_basis_reaches_beyond_the_response_band() -> None:
+    from gearwhine.errors import GearwhineInputError
+    from gearwhine.simulate.runup import BASIS_FACTOR, basis_fmax_hz
+
+    assert basis_fmax_hz(10_000.0) == BASIS_FACTOR * 10_000.0 == 15_000.0
+    assert basis_fmax_hz(10_000.0, 12_000.0) == 12_000.0
+    assert basis_fmax_hz(10_000.0, 10_000.0) == 10_000.0     # the former basis, on request
+    for bad in (9_000.0, float("nan")):
+        with pytest.raises(GearwhineInputError, match="basis cut-off"):
+            basis_fmax_hz(10_000.0, bad)
