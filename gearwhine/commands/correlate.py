@@ -350,6 +350,7 @@ def _reference_rpm_profile(rec, args, kin, *, blocks: bool = False):
                               frame_s=getattr(args, "frame_s", None))
         conf = prof.diagnostics["ridge_confidence"]
         mc = getattr(args, "min_confidence", 0.5)
+        _check_ridge_inside(prof, args)
         what = (f"tacho-less (order {args.track_order:g}, ridge SNR "
                 f"{float(np.median(prof.diagnostics['ridge_snr_db'])):.1f} dB, "
                 f"{int(np.count_nonzero(conf >= mc))}/{conf.size} frames trusted)")
@@ -403,6 +404,29 @@ def _reference_rpm_profile(rec, args, kin, *, blocks: bool = False):
     if not lo > 0:
         raise GearwhineInputError(f"{what}: speed is not > 0 everywhere (min {lo:g} rpm)")
     return rpm, what, prof
+
+
+def _check_ridge_inside(prof, args) -> None:
+    """Refuse a tacho-less speed that sits on an edge of --rpm-range in most trusted frames:
+    the ridge search stops there, so the order's line lies outside the range (or the line of
+    another order was locked), and the speed would be silently wrong."""
+    import numpy as np
+
+    d = prof.diagnostics
+    lo, hi = d["rpm_range"]
+    bin_rpm = 60.0 / (float(d["frame_s"]) * float(d["order"]))  # one STFT bin, rpm
+    ridge = np.asarray(d["ridge_rpm"], float)
+    trusted = np.asarray(d["ridge_confidence"], float) >= getattr(args, "min_confidence", 0.5)
+    if not trusted.any():
+        return
+    at_edge = trusted & ((ridge - lo <= bin_rpm) | (hi - ridge <= bin_rpm))
+    if np.count_nonzero(at_edge) >= 0.5 * np.count_nonzero(trusted):
+        raise GearwhineInputError(
+            f"--track-order {float(d['order']):g}: the speed found sits on an edge of "
+            f"--rpm-range {lo:g},{hi:g} (median {float(np.median(ridge[at_edge])):.0f} rpm in "
+            f"{np.count_nonzero(at_edge)} of {np.count_nonzero(trusted)} trusted frames): the "
+            "order's line is outside the range or another line was followed; widen or move "
+            "--rpm-range")
 
 
 def _load_for_analysis(args):
@@ -926,20 +950,49 @@ def _simulation_source(path: str):
     return "recording", _load(path)
 
 
-def _sim_modulation(path: str, sim) -> tuple[str, str]:
-    """(model, description) of the planet-pass model a simulation records, or "unknown"."""
+def _sim_metadata(path: str, sim) -> dict:
+    """The simulation's metadata (SIM.h5's ``metadata_json``), else the recording's."""
     import json
 
     meta = dict(getattr(sim, "metadata", {}) or {})
     p = Path(path.split(":", 1)[0]) if ":" in path and not Path(path).exists() else Path(path)
-    if "modulation" not in meta and p.suffix.lower() in (".h5", ".hdf5", ".hdf") and p.exists():
+    filed: dict = {}
+    if p.suffix.lower() in (".h5", ".hdf5", ".hdf") and p.exists():
         import h5py
 
         try:
             with h5py.File(p, "r") as f:
-                meta = json.loads(f.attrs.get("metadata_json", "{}") or "{}")
+                filed = dict(json.loads(f.attrs.get("metadata_json", "{}") or "{}"))
         except (OSError, ValueError):
-            meta = {}
+            filed = {}
+    # the recording's own planet-pass model first when it records one (as before)
+    return {**filed, **meta} if "modulation" in meta else {**meta, **filed}
+
+
+def _warn_sim_vs_run(sim_meta: dict, meas) -> None:
+    """One line each: a simulated housing at rounding level (its scores measure noise), or a
+    simulation at another output torque than the measured run."""
+    level = sim_meta.get("housing_relative_level")
+    if isinstance(level, (int, float)) and level < 1e-9:  # runup.ROUNDOFF_LEVEL
+        print(f"compare: warning: the simulated housing accelerometer is at rounding level "
+              f"({level:.1e} of the mesh deflections, model {sim_meta.get('model', '?')}); "
+              "its scores compare noise with the measurement (simulate with --model full)",
+              file=sys.stderr)
+    t_sim = sim_meta.get("torque_nm")
+    t_run = dict(getattr(meas, "metadata", {}) or {}).get("output_torque_nm")
+    try:
+        t_sim, t_run = float(t_sim), float(t_run)
+    except (TypeError, ValueError):
+        return
+    if math.isfinite(t_sim) and math.isfinite(t_run) and abs(t_sim - t_run) > 0.02 * max(
+            abs(t_run), 1.0):
+        print(f"compare: warning: the simulation is at {t_sim:g} N m output torque, the "
+              f"measured run at {t_run:g} N m", file=sys.stderr)
+
+
+def _sim_modulation(path: str, sim) -> tuple[str, str]:
+    """(model, description) of the planet-pass model a simulation records, or "unknown"."""
+    meta = _sim_metadata(path, sim)
     used = str(meta.get("modulation", "unknown"))
     text = str(meta.get("modulation_description", used))
     if used == "unknown":
@@ -1029,6 +1082,7 @@ def _cmd_compare(args) -> int:
 
     used, used_text = _sim_modulation(args.sim, sim)
     print(f"compare: the simulation's planet-pass model: {used_text}", file=sys.stderr)
+    _warn_sim_vs_run(_sim_metadata(args.sim, sim), meas)
     if used != args.modulation:
         print(f"compare: warning: the simulation used --modulation {used}, not "
               f"{args.modulation} (--modulation)", file=sys.stderr)

@@ -188,9 +188,36 @@ def _show(args) -> int:
     return 0
 
 
+def _check_convert_output(source: str, output: str) -> None:
+    """Refuse an output that would destroy data: the input file itself (``STORE.h5:RUN`` to
+    ``STORE.h5`` replaced the whole store by one run) or any existing campaign store."""
+    from pathlib import Path
+
+    from gearwhine.errors import GearwhineInputError
+    from gearwhine.io.store import is_store
+
+    out = Path(output)
+    if not out.is_file():
+        return
+    src = Path(source)
+    if not src.exists() and ":" in source:
+        src = Path(source.rsplit(":", 1)[0])
+    if src.exists() and src.resolve() == out.resolve():
+        raise GearwhineInputError(f"{output}: is the input file; convert writes a new file, "
+                                  "choose another output name")
+    try:
+        store = is_store(out)
+    except (OSError, ValueError):  # not an HDF5 file: overwriting it is the user's choice
+        store = False
+    if store:
+        raise GearwhineInputError(f"{output}: is a campaign store; convert will not overwrite "
+                                  "it, choose another output name")
+
+
 def _convert(args) -> int:
     from gearwhine.io.load import load_raw, write_recording
 
+    _check_convert_output(args.input, args.output)
     options = {}
     if args.sample_rate_hz is not None:
         options["sample_rate_hz"] = args.sample_rate_hz

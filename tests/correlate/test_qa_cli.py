@@ -1,0 +1,106 @@
+"""Silent wrong answers the CLI now refuses or flags: a tacho-less speed pinned on an edge of
+--rpm-range, and a comparison against a rounding-level simulation or another torque."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from gearwhine.cli import main
+
+from .synth import make_recording
+
+FS = 4096.0
+_ROOT = Path(__file__).resolve().parents[2]
+_CANDIDATES = (_ROOT.parent / "shared" / "real-data",          # CI: shared/ beside the clone
+               _ROOT.parent.parent / "shared" / "real-data")   # a worktree under wt/
+REAL = next((p for p in _CANDIDATES if p.is_dir()), _CANDIDATES[0])
+
+
+@pytest.fixture(scope="module")
+def constant(tmp_path_factory):
+    """8 s at 1797 rpm, a mesh line (order 23, 689 Hz) 40 dB over white noise."""
+    from gearwhine.io import Channel, Recording, write_recording
+
+    d = tmp_path_factory.mktemp("qa")
+    t = np.arange(int(8 * FS)) / FS
+    x = (np.sin(2 * np.pi * 23 * 1797.0 / 60.0 * t)
+         + 0.01 * np.random.default_rng(5).standard_normal(t.size))
+    rec = Recording(channels=(Channel(name="acc", data=x, unit="m/s^2",
+                                      quantity="acceleration"),), sample_rate_hz=FS)
+    write_recording(d / "c.h5", rec)
+    return d
+
+
+def test_track_order_refuses_a_speed_pinned_on_the_range_edge(constant, capsys):
+    rec, out = constant / "c.h5", constant / "o.csv"
+    # the line (1797 rpm) lies 7 rpm above the range: the ridge stops on the edge, 1790 rpm,
+    # with a high confidence (the line's leakage); it used to be returned as the speed
+    rc = main(["orders", str(rec), "--track-order", "23", "--rpm-range", "1000,1790",
+               "--orders", "23", "--csv", str(out)])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert rc == 2 and len(err) == 1, err
+    assert "edge of --rpm-range 1000,1790" in err[0] and "--track-order 23" in err[0]
+    assert not out.exists()
+    # a range around the speed: accepted, the speed right (0.1 %: well inside one STFT bin
+    # of 16 rpm, the refined speed is much closer)
+    assert main(["orders", str(rec), "--track-order", "23", "--rpm-range", "1000,2400",
+                 "--orders", "23", "--csv", str(out)]) == 0
+    rpm = pd.read_csv(out)["rpm"]
+    assert np.all(np.abs(rpm / 1797.0 - 1.0) < 1e-3)
+
+
+@pytest.mark.skipif(not (REAL / "gear0_2000rpm_chan01.mat").exists(),
+                    reason="real recordings absent (shared/real-data beside the clone)")
+def test_track_order_on_a_wrong_range_of_the_real_gear_rig(tmp_path, capsys):
+    # the real spur rig turns at 2000 rpm; searched in 5000-6000 rpm, order 23 meets the
+    # third mesh harmonic (2300 Hz) at the 6000 rpm edge: a speed three times too high was
+    # written with confidence 0.7
+    rc = main(["orders", str(REAL / "gear0_2000rpm_chan01.mat"), "--channel", "Data1",
+               "--track-order", "23", "--rpm-range", "5000,6000", "--orders", "23",
+               "--csv", str(tmp_path / "o.csv")])
+    err = [ln for ln in capsys.readouterr().err.strip().splitlines() if "stored more" not in ln]
+    assert rc == 2 and len(err) == 1 and "5000,6000" in err[0], err
+    assert not (tmp_path / "o.csv").exists()
+
+
+def test_compare_warns_of_rounding_level_sim_and_torque_mismatch(tmp_path, capsys):
+    import h5py
+
+    from gearwhine.io import load_recording
+    from gearwhine.io.hdf5 import write_recording_hdf5
+
+    make_recording(tmp_path / "m.h5", fs=8192.0, duration_s=4.0)
+    make_recording(tmp_path / "s.h5", fs=8192.0, duration_s=4.0, seed=2)
+    meas = load_recording(tmp_path / "m.h5")
+    meas = dataclasses.replace(meas, metadata={**dict(meas.metadata), "output_torque_nm": 25.0})
+    write_recording_hdf5(tmp_path / "m25.h5", meas)
+
+    def simfile(name, level, torque):
+        p = tmp_path / name
+        with h5py.File(p, "w") as f:
+            f.attrs["format"] = "gearwhine-simulation"
+            f.attrs["metadata_json"] = json.dumps({"modulation": "transfer", "model": "lumped",
+                                                   "torque_nm": torque,
+                                                   "housing_relative_level": level})
+            write_recording_hdf5(f.create_group("recording"),
+                                 load_recording(tmp_path / "s.h5"))
+        return p
+
+    def warnings_of(sim):
+        assert main(["compare", "--sim", str(sim), "--measured", str(tmp_path / "m25.h5"),
+                     "--out", str(tmp_path / sim.stem), "--orders", "21.6",
+                     "--harmonics", "1", "--modulation", "transfer"]) == 0
+        return [ln for ln in capsys.readouterr().err.splitlines() if "warning" in ln]
+
+    quiet = warnings_of(simfile("quiet.h5", 1.8e-11, 100.0))
+    assert len(quiet) == 2, quiet
+    assert "rounding level (1.8e-11" in quiet[0] and "--model full" in quiet[0]
+    assert "at 100 N m output torque, the measured run at 25 N m" in quiet[1]
+    # a physical housing level at the run's torque: no warning
+    assert warnings_of(simfile("ok.h5", 3e-4, 25.0)) == []
