@@ -122,6 +122,9 @@ def parse_speeds_rpm(text: str) -> NDArray[np.float64]:
             if len(parts) != 3:
                 raise ValueError
             a, b, st = parts
+            if not all(np.isfinite(parts)):
+                raise GearwhineInputError(
+                    f"--speeds-rpm {text!r}: START, STOP and STEP must be finite numbers")
             if st < 0 and b < a:
                 st = -st
             if not st > 0:
