@@ -10,7 +10,12 @@ from __future__ import annotations
 import json
 import sys
 
+from gearwhine.errors import GearwhineInputError
+
 __all__ = ["register"]
+
+#: Kinds of entry the commands write (``sector``: the gear-sector FE influence files).
+KNOWN_KINDS = ("excitation", "modal", "sector")
 
 
 def register(sub) -> None:
@@ -52,8 +57,9 @@ def _size(n: int) -> str:
 
 
 def _info(args) -> int:
-    from gearwhine.io.cache import cache_info
+    from gearwhine.io.cache import cache_info, max_cache_bytes
 
+    max_cache_bytes()  # a bad $GEARWHINE_CACHE_MAX_MB: one line, exit 2 (not "limit: none")
     d = cache_info(args.dir)
     if args.json:
         json.dump(d, sys.stdout)
@@ -75,7 +81,13 @@ def _info(args) -> int:
 def _clear(args) -> int:
     from gearwhine.io.cache import cache_info, clear
 
-    root = cache_info(args.dir)["root"]
+    info = cache_info(args.dir)
+    root = info["root"]
+    known = sorted(set(KNOWN_KINDS) | set(info["kinds"]))
+    if args.kind is not None and args.kind not in known:
+        # a typo used to print "removed 0 ... entries" and exit 0, the cache untouched
+        raise GearwhineInputError(f"--kind {args.kind!r}: no such kind of cache entry "
+                                  f"(kinds: {', '.join(known)})")
     n = clear(args.dir, kind=args.kind)
     what = f"{args.kind} entries" if args.kind else "entries"
     print(f"cache: removed {n} {what} from {root}")
