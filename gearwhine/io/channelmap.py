@@ -31,7 +31,8 @@ from gearwhine.errors import GearwhineInputError
 from gearwhine.io._raw import RawRecording
 from gearwhine.io.recording import QUANTITIES, Sensor
 
-__all__ = ["UNITS", "ChannelSpec", "parse_channel_specs", "apply_channel_specs", "check_unit"]
+__all__ = ["UNITS", "ChannelSpec", "parse_channel_specs", "apply_channel_specs", "check_unit",
+           "check_sensitivity_unit"]
 
 #: Physical units accepted for each quantity. Samples are stored in these units (SI, plus rpm
 #: and g for the quantities where benches use them); a unit outside this table is an error.
@@ -61,6 +62,26 @@ def check_unit(quantity: str, unit: str, where: str) -> None:
         )
 
 
+def check_sensitivity_unit(unit: str | None, sensitivity_unit: str | None, where: str) -> None:
+    """Raise when ``sensitivity_unit`` is "raw per X" with X a known unit other than ``unit``.
+
+    ``sensitivity`` divides the raw values into ``unit``: a sensitivity per g applied to a
+    channel declared in m/s^2 (or the reverse) would be silently 9.81 times off. A
+    ``sensitivity_unit`` whose denominator is not a unit of the table (free text) is not checked.
+    """
+    if not unit or not sensitivity_unit or "/" not in sensitivity_unit:
+        return
+    den = sensitivity_unit.split("/", 1)[1].strip().replace("²", "^2").replace(" ", "")
+    if den.startswith("(") and den.endswith(")"):
+        den = den[1:-1]
+    known = {u for units in UNITS.values() for u in units}
+    if den in known and den != unit:
+        raise GearwhineInputError(
+            f"{where}sensitivity_unit={sensitivity_unit!r} is per {den} but unit={unit!r}: the "
+            f"sensitivity must convert the raw values into the channel's unit (give "
+            f"unit = {den!r}, or a sensitivity per {unit})")
+
+
 @dataclass(frozen=True, slots=True, kw_only=True)
 class ChannelSpec:
     """One entry of a channel mapping (see the module docstring for the keys)."""
@@ -86,6 +107,7 @@ class ChannelSpec:
                                       f"{list(QUANTITIES)}")
         if self.unit is not None and self.quantity is not None:
             check_unit(self.quantity, self.unit, w)
+        check_sensitivity_unit(self.unit, self.sensitivity_unit, w)
         if self.sensitivity is not None and not (math.isfinite(self.sensitivity)
                                                  and self.sensitivity > 0):
             raise GearwhineInputError(f"{w}sensitivity={self.sensitivity!r} must be > 0")
@@ -154,6 +176,7 @@ def parse_channel_specs(table: Mapping[str, Any], where: str, *,
             if not isinstance(entry["accept_clipped"], bool):
                 raise GearwhineInputError(f"{w}accept_clipped must be true or false")
             kw["accept_clipped"] = entry["accept_clipped"]
+        check_sensitivity_unit(kw.get("unit"), kw.get("sensitivity_unit"), w)
         specs.append(ChannelSpec(**kw))
     names = [s.name for s in specs if s.required]
     dup = sorted({n for n in names if names.count(n) > 1})
@@ -197,6 +220,7 @@ def apply_channel_specs(raw: RawRecording, specs: tuple[ChannelSpec, ...],
         unit = s.unit or c.unit
         if s.unit is None and s.quantity is not None:
             check_unit(quantity, unit, f"{where}channel {c.name!r}: ")
+        check_sensitivity_unit(unit, s.sensitivity_unit, f"{where}channel {c.name!r}: ")
         scale, offset = c.scale, c.offset
         if s.sensitivity is not None:
             scale = c.scale / s.sensitivity
