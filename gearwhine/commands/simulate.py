@@ -398,7 +398,14 @@ def _plots(folder: Path, whine, gs) -> None:
     fig.colorbar(im, ax=ax, label=f"acceleration, dB re 1e-6 m/s^2 (rms per {df:g} Hz)")
     ax.set_xlabel("frequency (Hz)")
     ax.set_ylabel("input speed (rpm)")
-    ax.set_title(f"{gs.name}: housing acceleration ({whine.modulation} planet-pass model)")
+    from gearwhine.simulate.runup import ROUNDOFF_LEVEL
+
+    # the stderr warning of a rounding-level housing goes into the figures too: a PNG looked
+    # at later must not read as physics
+    noise = [f"\nAT ROUNDING LEVEL ({v:.1e} of the mesh deflections): not physics"
+             if v < ROUNDOFF_LEVEL else "" for v in np.asarray(whine.housing_level, float)]
+    ax.set_title(f"{gs.name}: housing acceleration ({whine.modulation} planet-pass model)"
+                 f"{noise[0]}", color="red" if noise[0] else "black")
     fig.tight_layout()
     fig.savefig(folder / "waterfall.png", dpi=120)
     plt.close(fig)
@@ -408,7 +415,8 @@ def _plots(folder: Path, whine, gs) -> None:
     ax.plot(ru.speed_rpm, lw)
     ax.set_xlabel("input speed (rpm)")
     ax.set_ylabel("Lw (dB re 1e-12 W)")
-    ax.set_title(f"{gs.name}: radiated sound power")
+    ax.set_title(f"{gs.name}: radiated sound power{noise[1]}",
+                 color="red" if noise[1] else "black")
     ax.grid(alpha=0.3)
     fig.tight_layout()
     fig.savefig(folder / "lw_vs_speed.png", dpi=120)
