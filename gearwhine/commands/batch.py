@@ -169,11 +169,31 @@ def _sweep_plots(spec, rep, folder, pareto) -> None:
     print(f"plots: {a}, {b}")
 
 
+def _warn_rounding_level_sims(paths) -> None:
+    """One stderr line per --sim whose housing accelerometer is at rounding level (as
+    ``compare`` does): its scores would compare noise with the measurement."""
+    import sys
+    from pathlib import Path
+
+    from gearwhine.commands.correlate import _sim_metadata
+
+    for path in paths:
+        if not Path(path).is_file():
+            continue  # analyse_campaign names a missing file
+        level = _sim_metadata(str(path), None).get("housing_relative_level")
+        if isinstance(level, (int, float)) and level < 1e-9:  # runup.ROUNDOFF_LEVEL
+            print(f"gearwhine campaign analyse: warning: --sim {path}: the simulated housing "
+                  f"accelerometer is at rounding level ({level:.1e} of the mesh deflections); "
+                  "its scores compare noise with the measurement (simulate with --model full)",
+                  file=sys.stderr)
+
+
 def _analyse(args) -> int:
     from gearwhine.batch.campaign import analyse_campaign
 
     _check_engine(args)
     runs = [r.strip() for r in args.runs.split(",") if r.strip()] if args.runs else None
+    _warn_rounding_level_sims(args.sim)
     rep = analyse_campaign(args.store, sims=args.sim, runs=runs, gearset=args.gearset,
                            max_freq_hz=args.max_freq_hz, scheduler=args.scheduler,
                            n_workers=args.workers, progress=RateProgress("analyse",
