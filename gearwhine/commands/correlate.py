@@ -358,6 +358,12 @@ def _reference_rpm_profile(rec, args, kin, *, blocks: bool = False):
         meta_tacho = rec.metadata.get("tacho_channel")
         if args.tacho:
             ch = rec.channel(args.tacho)
+            if ch.quantity in ("acceleration", "velocity", "displacement", "sound_pressure"):
+                # its zero crossings would be read as pulses: a speed of thousands of rpm
+                raise GearwhineInputError(
+                    f"{rec.source or 'recording'}: --tacho {args.tacho!r} is an {ch.quantity} "
+                    f"channel, not a tacho or rpm channel (channels "
+                    f"{list(rec.channel_names)}); without a tacho use --track-order or --rpm")
         elif meta_tacho and meta_tacho in rec.channel_names:
             ch = rec.channel(meta_tacho)
         else:
@@ -372,6 +378,8 @@ def _reference_rpm_profile(rec, args, kin, *, blocks: bool = False):
             prof = rpm_from_channel(ch.data, fs, unit=ch.unit if ch.unit else "rpm")
             what = f"rpm channel {ch.name!r}"
         else:
+            if args.ppr is not None and args.ppr < 1:  # not "or": --ppr 0 is not the default
+                raise GearwhineInputError(f"--ppr={args.ppr} must be >= 1")
             ppr = args.ppr or ch.pulses_per_rev or int(
                 rec.metadata.get("tacho_pulses_per_rev", 0) or 1)
             if ppr < 1:

@@ -149,6 +149,9 @@ def _window_size(text: str) -> tuple[int, int]:
 def _run(args) -> int:
     import warnings
 
+    if args.ppr is not None and args.ppr < 1:  # 0 used to be read as "not given"
+        raise ValueError(f"--ppr={args.ppr} must be >= 1")
+
     from gearwhine.commands._progress import Progress
     from gearwhine.correlate.kinematics import kinematics_from_gearset
     from gearwhine.review.comparison import (

@@ -86,17 +86,18 @@ def _speed(rec, args, kin):
 def _marked_lines(args, kin, speed_known: bool):
     """[(kind, harmonic, offset, order)] of the lines to rate."""
     if not speed_known:
-        if args.mesh_order or args.lines or args.sideband_spacing:
+        if args.mesh_order is not None or args.lines or args.sideband_spacing is not None:
             raise GearwhineInputError("--mesh-order/--lines/--sideband-spacing need a speed: "
                                       "--rpm, a tacho (--tacho) or --track-order")
         return []
     from gearwhine.commands.correlate import _floats
 
-    mesh = args.mesh_order or kin.mesh_order(args.reference)
-    spacing = args.sideband_spacing or float(kin.convert_order(1.0, "planet_pass",
-                                                               args.reference))
+    # "is None", not "or": an explicit 0 is refused below, not replaced by the default
+    mesh = args.mesh_order if args.mesh_order is not None else kin.mesh_order(args.reference)
+    spacing = (args.sideband_spacing if args.sideband_spacing is not None
+               else float(kin.convert_order(1.0, "planet_pass", args.reference)))
     if not (mesh > 0 and spacing > 0):
-        raise GearwhineInputError(f"--mesh-order={mesh!r} and --sideband-spacing={spacing!r} "
+        raise GearwhineInputError(f"--mesh-order={mesh:g} and --sideband-spacing={spacing:g} "
                                   "must be > 0")
     if args.n_sidebands < 0:
         raise GearwhineInputError(f"--n-sidebands={args.n_sidebands} must be >= 0")

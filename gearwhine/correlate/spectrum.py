@@ -339,6 +339,10 @@ def averaged_spectrum(
             f"{x.size / fs:g} s")
     if not 0 <= overlap < 1:
         raise GearwhineInputError(f"overlap={overlap!r} must be in [0, 1)")
+    if max_freq_hz is not None and not (np.isfinite(max_freq_hz) and max_freq_hz > df):
+        # a negative or zero top frequency used to give an empty (or one-bin) result
+        raise GearwhineInputError(f"max_freq_hz={max_freq_hz!r} must be above the frequency "
+                                  f"resolution ({df:g} Hz)")
     hop = max(1, int(round(n * (1 - overlap))))
     w = window_array(window, n)
     psd, starts = frame_spectra(x, n, hop, w, fs)

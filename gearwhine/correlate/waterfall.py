@@ -228,6 +228,10 @@ def rpm_frequency_map(
             raise GearwhineInputError(f"overlap={overlap!r} must be in [0, 1)")
         hop = max(1, int(round(n * (1 - overlap))))
     w = window_array(window, n)
+    if max_freq_hz is not None and not (np.isfinite(max_freq_hz) and max_freq_hz > df):
+        # a negative or zero top frequency used to give an empty (or one-bin) result
+        raise GearwhineInputError(f"max_freq_hz={max_freq_hz!r} must be above the frequency "
+                                  f"resolution ({df:g} Hz)")
     top = fs / 2 if max_freq_hz is None else min(float(max_freq_hz), fs / 2)
     kw = {} if exact_dft else {"resolution": df,  # exactly k * df, by a chirp-z transform
                                "n_bins": int(np.floor(top / df + 1e-9)) + 1}

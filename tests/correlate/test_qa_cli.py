@@ -104,3 +104,37 @@ def test_compare_warns_of_rounding_level_sim_and_torque_mismatch(tmp_path, capsy
     assert "at 100 N m output torque, the measured run at 25 N m" in quiet[1]
     # a physical housing level at the run's torque: no warning
     assert warnings_of(simfile("ok.h5", 3e-4, 25.0)) == []
+
+
+@pytest.fixture(scope="module")
+def runup(tmp_path_factory):
+    d = tmp_path_factory.mktemp("qa_runup")
+    make_recording(d / "r.h5", fs=8192.0, duration_s=4.0)
+    return d / "r.h5"
+
+
+@pytest.mark.parametrize("argv, needle", [
+    # a negative or zero top frequency: an empty (0-bin) waterfall CSV, or a traceback
+    (["waterfall", "{r}", "--csv", "{o}", "--max-freq", "-5"], "max_freq_hz=-5.0"),
+    (["waterfall", "{r}", "--csv", "{o}", "--max-freq", "0"], "max_freq_hz=0.0"),
+    (["spectrum", "{r}", "--csv", "{o}", "--rpm", "1000", "--max-freq", "-5"], "max_freq_hz=-5.0"),
+    # 0 was read as "not given" (the default used instead)
+    (["orders", "{r}", "--orders", "21.6", "--csv", "{o}", "--ppr", "0"], "--ppr=0"),
+    (["spectrum", "{r}", "--csv", "{o}", "--ppr", "0"], "--ppr=0"),
+    (["review", "{r}", "--rrd", "{o}", "--ppr", "0"], "--ppr=0"),
+    (["spectrum", "{r}", "--csv", "{o}", "--rpm", "1000", "--mesh-order", "0"], "--mesh-order=0"),
+    (["spectrum", "{r}", "--csv", "{o}", "--rpm", "1000", "--sideband-spacing", "0"],
+     "--sideband-spacing=0"),
+    # an accelerometer as the tacho: its zero crossings were read as pulses
+    (["orders", "{r}", "--orders", "21.6", "--csv", "{o}", "--tacho", "acc"],
+     "--tacho 'acc' is an acceleration channel"),
+    (["spectrum", "{r}", "--csv", "{o}", "--tacho", "acc"],
+     "--tacho 'acc' is an acceleration channel"),
+])
+def test_bad_numbers_and_channels_are_one_line_exit_2(runup, tmp_path, capsys, argv, needle):
+    out = tmp_path / "out.csv"
+    argv = [a.format(r=runup, o=out) for a in argv]
+    assert main(argv) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and needle in err[0], err
+    assert not out.exists()
