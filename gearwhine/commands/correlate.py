@@ -1049,6 +1049,7 @@ def _sim_lines_waterfall(sim, channel: str | None, freq_resolution_hz: float):
 
 
 def _cmd_compare(args) -> int:
+    import numpy as np
     import pandas as pd
 
     import gearwhine.correlate as gc
@@ -1121,6 +1122,15 @@ def _cmd_compare(args) -> int:
         scuts = gc.order_cuts(swf, orders, bandwidth=2 * df_hz, bandwidth_unit="hz",
                               labels=tuple(labels), warn_narrow=False)
 
+    # the common grid before anything is written: no overlap leaves no half-written folder
+    try:
+        grid = gc.common_grid(swf, mwf, rpm_step=args.rpm_step, axis_step=df_hz)
+    except GearwhineInputError as exc:
+        raise GearwhineInputError(
+            f"{exc}: simulated {np.nanmin(swf.rpm):.0f}-{np.nanmax(swf.rpm):.0f} rpm, "
+            f"{float(swf.freq_hz[0]):g}-{float(swf.freq_hz[-1]):g} Hz; measured "
+            f"{np.nanmin(mwf.rpm):.0f}-{np.nanmax(mwf.rpm):.0f} rpm, "
+            f"{float(mwf.freq_hz[0]):g}-{float(mwf.freq_hz[-1]):g} Hz ({ref} rpm)") from None
     out.mkdir(parents=True, exist_ok=True)
     written = []
 
@@ -1137,7 +1147,6 @@ def _cmd_compare(args) -> int:
     dbref, _ = _db_reference(msig.unit)
     save(gc.resonance_scores(scuts, mcuts, order_frequency_scale=f_scale, noise_floor=floor,
                              reference=dbref), "resonances.csv")
-    grid = gc.common_grid(swf, mwf, rpm_step=args.rpm_step, axis_step=df_hz)
     sg = gc.to_common_grid(swf, grid, label="sim")
     mg = gc.to_common_grid(mwf, grid, label="measured")
     sim_score = gc.waterfall_similarity(sg, mg)

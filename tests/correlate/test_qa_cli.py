@@ -138,3 +138,17 @@ def test_bad_numbers_and_channels_are_one_line_exit_2(runup, tmp_path, capsys, a
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and needle in err[0], err
     assert not out.exists()
+
+
+def test_compare_without_speed_overlap_writes_nothing(runup, tmp_path, capsys):
+    # simulated 4000-5000 rpm against a 600-3000 rpm run: exit 2 used to come after
+    # order_scores.csv, resonances.csv and simulation_info.csv were written (all empty rows)
+    sim = tmp_path / "s.h5"
+    make_recording(sim, fs=8192.0, duration_s=4.0, rpm0=4000.0, rpm1=5000.0, seed=3)
+    out = tmp_path / "cmp"
+    assert main(["compare", "--sim", str(sim), "--measured", str(runup), "--out", str(out),
+                 "--orders", "21.6", "--harmonics", "1"]) == 2
+    err = [ln for ln in capsys.readouterr().err.strip().splitlines()
+           if not ln.startswith("compare: ")]
+    assert len(err) == 1 and "do not overlap" in err[0] and "measured" in err[0], err
+    assert not out.exists()
