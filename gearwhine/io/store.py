@@ -219,6 +219,36 @@ def count_tacho_pulses(x: np.ndarray, sample_rate_hz: float = 1.0) -> int:
     return count_pulses(x, sample_rate_hz)
 
 
+#: The tacho's speed (5th-95th percentile over time of its pulse intervals) may lie this far
+#: (relative) outside the manifest's ``speed_range_rpm``: the nominal range of a run-up is
+#: approximate, a wrong range or pulses_per_rev (a factor of 2 or more) is not.
+SPEED_RANGE_TOLERANCE = 0.15
+
+
+def _check_speed_range(run: RunSpec, manifest: Manifest, edges: np.ndarray, where: str) -> None:
+    """Refuse a run whose tacho speed contradicts its ``speed_range_rpm`` (input shaft)."""
+    if run.speed_range_rpm is None or run.tacho.shaft != manifest.bench.input_shaft:
+        return
+    dt = np.diff(np.asarray(edges, dtype=np.float64))
+    dt = dt[dt > 0]
+    if dt.size < 2:
+        return
+    rpm = 60.0 / (dt * run.tacho.pulses_per_rev)
+    # percentiles over time (each interval weighted by its duration), not over pulses: a
+    # run-up has more pulses at its top speed
+    order = np.argsort(rpm)
+    cum = np.cumsum(dt[order]) / np.sum(dt)
+    p5, p95 = (float(rpm[order][min(int(np.searchsorted(cum, q)), rpm.size - 1)])
+               for q in (0.05, 0.95))
+    lo, hi = sorted(float(v) for v in run.speed_range_rpm)
+    tol = SPEED_RANGE_TOLERANCE
+    if p5 < lo * (1 - tol) or p95 > hi * (1 + tol):
+        raise GearwhineInputError(
+            f"{where}speed_range_rpm={list(run.speed_range_rpm)} but the tacho "
+            f"{run.tacho.channel!r} ({run.tacho.pulses_per_rev} ppr) reads {p5:.0f}-{p95:.0f} "
+            "rpm (5th-95th percentile over time): check speed_range_rpm and pulses_per_rev")
+
+
 def _sha256_file(path: Path) -> str:
     h = hashlib.sha256()
     with open(path, "rb") as f:
@@ -356,9 +386,11 @@ def prepare_run(run: RunSpec, manifest: Manifest) -> tuple[RawRecording, tuple[s
 
     tacho = rec.channel(run.tacho.channel)
     try:  # the rule `orders` applies: a tacho import accepts is one `orders` can use
-        find_tacho_edges(tacho.data, rec.sample_rate_hz, name=f"tacho channel {tacho.name!r}")
+        edges = find_tacho_edges(tacho.data, rec.sample_rate_hz,
+                                 name=f"tacho channel {tacho.name!r}")[0]
     except GearwhineInputError as exc:
         raise GearwhineInputError(f"{where}{run.file}: {exc}") from None
+    _check_speed_range(run, manifest, edges, where)
     clipped = {c.name: c.clipped for c in rec.channels}
     raw = raw.replace(channels=tuple(c.replace(clipped=clipped[c.name]) for c in raw.channels))
     meta = dict(raw.metadata)
