@@ -175,6 +175,11 @@ def _run(args) -> int:
     rec = _load(args.rec, args)
     gs = resolve_gearset(args.gearset, rec)
     kin = kinematics_from_gearset(gs)
+    if not args.gearset and not dict(rec.metadata).get("gearset"):
+        # the order cuts are labelled with this set's mesh orders: say it is an assumption
+        print(f"review: warning: no gear set given (--gearset) or recorded: the bundled "
+              f"{gs.name} is assumed (mesh order {kin.mesh_order('sun'):g} of the sun)",
+              file=sys.stderr)
     opt = AnalysisOptions(max_freq_hz=args.max_freq_hz,
                           freq_resolution_hz=args.freq_resolution_hz)
     speed = {}
