@@ -166,6 +166,9 @@ def _excitation(args) -> int:
     out = Path(args.out)
     if out.parent and not out.parent.exists():
         raise ValueError(f"--out {out}: folder {out.parent} does not exist")
+    from gearwhine.commands._outputs import check_outputs
+
+    check_outputs(folders=[("--plot", args.plot)])
     import warnings
 
     from gearwhine.io.sector_cache import sector_influence_cached

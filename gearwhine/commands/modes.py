@@ -61,6 +61,9 @@ def _run(args) -> int:
 
     if not (np.isfinite(args.fmax_hz) and args.fmax_hz > 0):
         raise GearwhineInputError(f"--fmax-hz={args.fmax_hz} must be > 0")
+    from gearwhine.commands._outputs import check_outputs
+
+    check_outputs(files=[("--out", args.out)], folders=[("--plot", args.plot)])
     source = load_modal_input(args.file)
     progress = None
     if args.model == "full" and not args.json:

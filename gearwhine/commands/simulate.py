@@ -192,6 +192,9 @@ def _run(args) -> int:
     out = Path(args.out)
     if not out.parent.exists():
         raise GearwhineInputError(f"--out {out}: directory {out.parent} does not exist")
+    from gearwhine.commands._outputs import check_outputs
+
+    check_outputs(files=[("--recording", args.recording)], folders=[("--plot", args.plot)])
     from gearwhine.io.sector_cache import sector_influence_cached
 
     positions, n_conv = args.positions, None
