@@ -796,7 +796,7 @@ def _cmd_waterfall(args) -> int:
         plt.close(fig)
     print(f"waterfall: {env}{sig.name!r}, {m.amplitude.shape[0]} rows x "
           f"{m.amplitude.shape[1]} bins{' (constant speed: against time)' if constant else ''}"
-          f" -> {args.png or ''} {args.csv or ''}".rstrip(), file=sys.stderr)
+          f" -> {', '.join(str(p) for p in (args.png, args.csv) if p)}", file=sys.stderr)
     return 0
 
 

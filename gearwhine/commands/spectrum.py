@@ -210,8 +210,11 @@ def _cmd_spectrum(args) -> int:
             what = (f"mesh harmonic {row['harmonic']}" if row["kind"] == "mesh"
                     else f"order {row['order']:g}")
             verdict = "significant" if row["significant"] else "NOT significant"
+            # snr_db is -inf when the band holds no more than the floor's expected energy
+            level = (f"{row['snr_db']:.1f} dB over the local floor" if np.isfinite(
+                row["snr_db"]) else "not above the local floor")
             print(f"  {what}: order {row['order']:g} = {row['freq_hz']:.3f} Hz, "
-                  f"{row['snr_db']:.1f} dB over the local floor, {verdict}", file=sys.stderr)
+                  f"{level}, {verdict}", file=sys.stderr)
         sb = lines[lines["kind"] == "sideband"]
         if len(sb):
             print(f"  sidebands: {int(sb['significant'].sum())} of {len(sb)} significant",
@@ -247,7 +250,8 @@ def _plot(args, spec, lines, sig, env, sp) -> None:
                         f"{row['order']:g}")
                 # labels staggered by offset so neighbouring sidebands do not overlap
                 y = top + 7 - 6 * (abs(int(row["offset"])) % 3)
-                ax.text(row["freq_hz"], y, f"{name}\n{row['snr_db']:.0f} dB",
+                snr = f"{row['snr_db']:.0f} dB" if np.isfinite(row["snr_db"]) else "floor"
+                ax.text(row["freq_hz"], y, f"{name}\n{snr}",
                         rotation=0, fontsize=6, ha="center", va="top", color=col,
                         bbox={"fc": "w", "ec": "none", "alpha": 0.7, "pad": 0.5})
     if sp is not None:

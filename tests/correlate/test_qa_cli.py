@@ -152,3 +152,20 @@ def test_compare_without_speed_overlap_writes_nothing(runup, tmp_path, capsys):
            if not ln.startswith("compare: ")]
     assert len(err) == 1 and "do not overlap" in err[0] and "measured" in err[0], err
     assert not out.exists()
+
+
+def test_spectrum_says_not_above_the_floor_instead_of_minus_inf(tmp_path, capsys):
+    # white noise only: the mesh bands hold the floor's energy, snr_db is -inf for some
+    # (band energy below the floor's expectation); stderr said "-inf dB over the local floor"
+    from gearwhine.io import Channel, Recording, write_recording
+
+    x = np.random.default_rng(11).standard_normal(int(8 * FS))
+    write_recording(tmp_path / "n.h5", Recording(channels=(Channel(
+        name="acc", data=x, unit="m/s^2", quantity="acceleration"),), sample_rate_hz=FS))
+    assert main(["spectrum", str(tmp_path / "n.h5"), "--rpm", "1500", "--harmonics", "1,2,3",
+                 "--lines", "5,7,9,11", "--csv", str(tmp_path / "s.csv"),
+                 "--png", str(tmp_path / "s.png")]) == 0
+    err = capsys.readouterr().err
+    snr = pd.read_csv(tmp_path / "s.lines.csv")["snr_db"]
+    assert np.isneginf(snr).any()  # the case is exercised
+    assert "inf dB" not in err and "not above the local floor" in err
