@@ -108,8 +108,10 @@ def sideband_theory(
         ``gearwhine.simulate.phasing``; overrides ``mesh``.
     """
     h = int(harmonic)
-    if h < 1 or int(n_max) < 0:
-        raise GearwhineInputError(f"harmonic={harmonic!r} must be >= 1, n_max={n_max!r} >= 0")
+    if h < 1:
+        raise GearwhineInputError(f"harmonic={harmonic!r} must be >= 1")
+    if int(n_max) < 0:  # one message per value: "harmonic=1 must be >= 1" misled
+        raise GearwhineInputError(f"n_max={n_max!r} must be >= 0")
     psi = np.radians(np.asarray(kinematics.planet_angles_deg, dtype=np.float64))
     if mesh_phases is not None:
         gam = np.asarray(mesh_phases, dtype=np.float64)

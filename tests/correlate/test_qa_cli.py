@@ -125,6 +125,9 @@ def runup(tmp_path_factory):
     (["spectrum", "{r}", "--csv", "{o}", "--rpm", "1000", "--mesh-order", "0"], "--mesh-order=0"),
     (["spectrum", "{r}", "--csv", "{o}", "--rpm", "1000", "--sideband-spacing", "0"],
      "--sideband-spacing=0"),
+    # one message per bad value ("harmonic=1 must be >= 1, n_max=-1 >= 0" blamed harmonic)
+    (["sidebands", "{r}", "--csv", "{o}", "--n-max", "-1"], "error: n_max=-1 must be >= 0"),
+    (["sidebands", "{r}", "--csv", "{o}", "--harmonics", "0"], "error: harmonic=0 must be >= 1"),
     # an accelerometer as the tacho: its zero crossings were read as pulses
     (["orders", "{r}", "--orders", "21.6", "--csv", "{o}", "--tacho", "acc"],
      "--tacho 'acc' is an acceleration channel"),
