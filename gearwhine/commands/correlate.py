@@ -1048,6 +1048,20 @@ def _sim_lines_waterfall(sim, channel: str | None, freq_resolution_hz: float):
                                          freq_resolution_hz=freq_resolution_hz), (speed, freq, amp)
 
 
+#: Units compare brings to SI before scoring: (factor to the SI unit, SI unit).
+_TO_SI = {"g": (9.80665, "m/s^2"), "mm/s": (1e-3, "m/s"), "mm": (1e-3, "m"), "um": (1e-6, "m")}
+
+
+def _in_si(ch):
+    """The channel in SI units (g -> m/s^2, mm/s -> m/s, mm, um -> m), else unchanged."""
+    import dataclasses
+
+    factor, unit = _TO_SI.get(ch.unit, (1.0, ch.unit))
+    if factor == 1.0:
+        return ch
+    return dataclasses.replace(ch, data=ch.data * factor, unit=unit)
+
+
 def _cmd_compare(args) -> int:
     import numpy as np
     import pandas as pd
@@ -1073,7 +1087,7 @@ def _cmd_compare(args) -> int:
               else [f"{o:g}" for o in orders])
     harmonics = [int(h) for h in _floats(args.harmonics, "--harmonics")]
     out = Path(args.out)
-    msig = _signal_channel(meas, args.channel)
+    msig = _in_si(_signal_channel(meas, args.channel))
     msp = reference_speed(meas, args, kin)
     mrpm, mwhat, mtrust = msp.rpm, msp.what, trust(msp, args)
     fs_m = meas.sample_rate_hz
@@ -1097,8 +1111,14 @@ def _cmd_compare(args) -> int:
               f"{args.modulation} (--modulation)", file=sys.stderr)
     sim_fams = None
     if kind == "recording":
-        ssig = _signal_channel(sim, args.sim_channel or (
-            args.channel if args.channel in sim.channel_names else None))
+        ssig = _in_si(_signal_channel(sim, args.sim_channel or (
+            args.channel if args.channel in sim.channel_names else None)))
+        if ssig.unit != msig.unit:
+            # same numbers in different units were scored as equal (0 dB for g vs m/s^2)
+            raise GearwhineInputError(
+                f"--sim {args.sim}: channel {ssig.name!r} is in {ssig.unit or 'no unit'}, the "
+                f"measured {msig.name!r} in {msig.unit or 'no unit'}: the levels cannot be "
+                "compared")
         # the simulated recording's own tacho (its metadata / channel ppr, sun by default)
         sargs = argparse.Namespace(**{**vars(args), "tacho": None, "channel": ssig.name,
                                       "track_order": None, "ppr": None, "tacho_shaft": None,
@@ -1113,6 +1133,10 @@ def _cmd_compare(args) -> int:
         sname = ssig.name
     else:
         sname, swf, raw = _sim_lines_waterfall(sim, args.sim_channel or args.channel, df_hz)
+        if msig.unit != "m/s^2":
+            print(f"compare: warning: the simulation's waterfall is in m/s^2, the measured "
+                  f"{msig.name!r} in {msig.unit or 'no unit'}: levels are not comparable",
+                  file=sys.stderr)
         swhat = "simulation speeds"
         if ref != "sun":
             swf = gc.Waterfall(freq_hz=swf.freq_hz, rpm=kin.convert_rpm(swf.rpm, "sun", ref),

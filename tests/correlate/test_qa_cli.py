@@ -172,3 +172,25 @@ def test_spectrum_says_not_above_the_floor_instead_of_minus_inf(tmp_path, capsys
     snr = pd.read_csv(tmp_path / "s.lines.csv")["snr_db"]
     assert np.isneginf(snr).any()  # the case is exercised
     assert "inf dB" not in err and "not above the local floor" in err
+
+
+def test_compare_brings_g_to_m_s2_and_refuses_other_units(runup, tmp_path, capsys):
+    # the same numbers in g (measured) and m/s^2 (simulated) were scored 0.0 dB apart; the
+    # measured side is 9.80665 times larger: -20 log10(9.80665) = -19.83 dB (0.2 dB: the
+    # order-amplitude tolerance of the comparison tests)
+    meas_g, sim_v = tmp_path / "g.h5", tmp_path / "v.h5"
+    make_recording(meas_g, fs=8192.0, duration_s=4.0, unit="g")
+    out = tmp_path / "cmp"
+    assert main(["compare", "--sim", str(runup), "--measured", str(meas_g), "--out", str(out),
+                 "--orders", "21.6", "--harmonics", "1"]) == 0
+    err = capsys.readouterr().err
+    score = pd.read_csv(out / "order_scores.csv")["mean_db_error"]
+    assert abs(float(score.iloc[0]) + 20 * np.log10(9.80665)) < 0.2, (score, err)
+    # a velocity simulation against an acceleration: refused, nothing written
+    make_recording(sim_v, fs=8192.0, duration_s=4.0, unit="m/s")
+    out2 = tmp_path / "cmp2"
+    assert main(["compare", "--sim", str(sim_v), "--measured", str(meas_g), "--out", str(out2),
+                 "--orders", "21.6", "--harmonics", "1"]) == 2
+    err = [ln for ln in capsys.readouterr().err.strip().splitlines() if "error" in ln]
+    assert len(err) == 1 and "is in m/s, the measured 'acc' in m/s^2" in err[0], err
+    assert not out2.exists()
