@@ -747,6 +747,12 @@ def compare_channels(
         waterfall_similarity,
     )
 
+    mu, su = str(measured.unit or ""), str(simulated.unit or "")
+    if mu and su and mu != su:
+        # the same numbers in g and m/s^2 would be scored as equal (19.8 dB off)
+        raise GearwhineInputError(
+            f"measured {measured.name!r} is in {mu}, simulated {simulated.name!r} in {su}: "
+            "the levels cannot be compared (record or convert both in the same unit)")
     if axis_step is None:
         # a cell holds the measured window's main lobe (Hann: 4 bins), so a line has the same
         # level on both sides (H5's common-grid condition) instead of leaking into neighbours

@@ -19,3 +19,21 @@ def test_review_names_the_assumed_gear_set(tmp_path, capsys, extra, warned):
         assert len(warn) == 1 and "bundled neufond2019 is assumed (mesh order 21.6" in warn[0]
     else:
         assert warn == []
+
+
+
+def test_review_refuses_a_simulation_in_another_unit(tmp_path, capsys):
+    # a bench channel in g against SIM.h5's m/s^2 was scored as if the numbers were the same
+    # unit (19.8 dB off); now one line, exit 2, no .rrd
+    sim = tmp_path / "S.h5"
+    assert main(["simulate", "neufond2019", "--speeds-rpm", "600:3000:600", "--torque-nm", "100",
+                 "--model", "lumped", "--positions", "16", "--out", str(sim)]) == 0
+    rec = tmp_path / "g.h5"
+    make_recording(rec, fs=4096.0, duration_s=3.0, unit="g")
+    capsys.readouterr()
+    rrd = tmp_path / "r.rrd"
+    assert main(["review", str(rec), "--sim", str(sim), "--rrd", str(rrd),
+                 "--gearset", "neufond2019"]) == 2
+    err = [ln for ln in capsys.readouterr().err.strip().splitlines() if "error" in ln]
+    assert len(err) == 1 and "is in g, simulated 'housing' in m/s^2" in err[0], err
+    assert not rrd.exists()
