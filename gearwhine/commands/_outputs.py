@@ -12,7 +12,7 @@ from pathlib import Path
 
 from gearwhine.errors import GearwhineInputError
 
-__all__ = ["check_outputs"]
+__all__ = ["check_outputs", "check_output_options"]
 
 
 def _blocking_file(path: Path) -> Path | None:
@@ -48,3 +48,14 @@ def check_outputs(*, files=(), folders=()) -> None:
         block = _blocking_file(Path(value))
         if block is not None:
             raise GearwhineInputError(f"{option} {value}: {block} is a file, not a folder")
+
+
+def check_output_options(args, files=("csv", "png"), folders=("out",)) -> None:
+    """:func:`check_outputs` for the ``--csv``/``--png`` files (their folders are created) and
+    ``--out`` folders of an analysis command, before it loads anything."""
+    for k in files:
+        v = getattr(args, k, None)
+        block = _blocking_file(Path(v).parent) if v else None
+        if block is not None:
+            raise GearwhineInputError(f"--{k} {v}: {block} is a file, not a folder")
+    check_outputs(folders=[(f"--{k}", getattr(args, k, None)) for k in folders])

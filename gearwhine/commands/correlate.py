@@ -574,6 +574,10 @@ RIDGE_SNR_HINT_DB = 12.0
 def _cmd_orders(args) -> int:
     import numpy as np
 
+    from gearwhine.commands._outputs import check_output_options
+
+    check_output_options(args)  # before anything is computed or written
+
     import gearwhine.correlate as gc
 
     labels = [t.strip() for t in args.orders.split(",") if t.strip()]
@@ -731,6 +735,10 @@ def _figure(nrows: int = 1, ncols: int = 1, **kw):
 def _cmd_waterfall(args) -> int:
     import numpy as np
 
+    from gearwhine.commands._outputs import check_output_options
+
+    check_output_options(args)  # before anything is computed or written
+
     import gearwhine.correlate as gc
 
     if not args.png and not args.csv:
@@ -822,6 +830,10 @@ def _families(cmap, kin, harmonics, n_max):
 
 def _cmd_sidebands(args) -> int:
     import pandas as pd
+
+    from gearwhine.commands._outputs import check_output_options
+
+    check_output_options(args)  # before anything is computed or written
 
     harmonics = [int(h) for h in _floats(args.harmonics, "--harmonics")]
     rec, sig, sp, kin = _load_for_analysis(args)
@@ -1065,6 +1077,10 @@ def _in_si(ch):
 def _cmd_compare(args) -> int:
     import numpy as np
     import pandas as pd
+
+    from gearwhine.commands._outputs import check_output_options
+
+    check_output_options(args)  # before anything is computed or written
 
     import gearwhine.correlate as gc
 

@@ -121,6 +121,10 @@ def _cmd_spectrum(args) -> int:
     import numpy as np
     import pandas as pd
 
+    from gearwhine.commands._outputs import check_output_options
+
+    check_output_options(args)  # before anything is computed or written
+
     import gearwhine.correlate as gc
     from gearwhine.commands.correlate import (
         _kinematics,

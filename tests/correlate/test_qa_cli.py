@@ -194,3 +194,19 @@ def test_compare_brings_g_to_m_s2_and_refuses_other_units(runup, tmp_path, capsy
     err = [ln for ln in capsys.readouterr().err.strip().splitlines() if "error" in ln]
     assert len(err) == 1 and "is in m/s, the measured 'acc' in m/s^2" in err[0], err
     assert not out2.exists()
+
+
+@pytest.mark.parametrize("argv", [
+    ["waterfall", "{r}", "--csv", "{t}/ok.csv", "--png", "{t}/afile/x.png"],
+    ["spectrum", "{r}", "--csv", "{t}/ok.csv", "--png", "{t}/afile/x.png"],
+    ["orders", "{r}", "--orders", "21.6", "--csv", "{t}/afile/x.csv"],
+    ["sidebands", "{r}", "--csv", "{t}/afile/x.csv"],
+    ["compare", "--sim", "{r}", "--measured", "{r}", "--out", "{t}/afile/c"],
+])
+def test_output_under_a_file_fails_before_anything_is_written(runup, tmp_path, capsys, argv):
+    # waterfall/spectrum wrote the CSV, then failed on the PNG with "[Errno 17] File exists"
+    (tmp_path / "afile").write_text("not a folder")
+    assert main([a.format(r=runup, t=tmp_path) for a in argv]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and f"{tmp_path}/afile is a file, not a folder" in err[0], err
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["afile"]
