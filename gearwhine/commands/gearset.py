@@ -118,6 +118,11 @@ def _show(args) -> int:
     from gearwhine.simulate.gearset import load_gearset
 
     gs = load_gearset(args.file)
+    from gearwhine.simulate.modal import housing_params_from_gearset
+
+    # [housing] is passed through by load_gearset and read only by the full model: a typo
+    # there (support = "flang") is reported here, where the file is checked, not silently kept
+    housing_params_from_gearset(gs)
     if args.speed_rpm is not None and not (math.isfinite(args.speed_rpm) and args.speed_rpm > 0):
         raise ValueError(f"--speed-rpm={args.speed_rpm!r} must be > 0")
     d = gearset_summary(gs, args.speed_rpm)
