@@ -229,16 +229,18 @@ def _cmd_spectrum(args) -> int:
 def _plot(args, spec, lines, sig, env, sp) -> None:
     import numpy as np
 
-    from gearwhine.commands.correlate import PlotStyle, _figure, no_offset, unit_label
+    from gearwhine.commands.correlate import PlotStyle, _db_reference, _figure, no_offset
 
     plt, fig, ax = _figure(figsize=(11, 5))
-    db = spec.level_db()
+    # the same reference as every other figure (README: dB re 1e-6 m/s^2 for acceleration)
+    ref, ref_label = _db_reference(sig.unit)
+    db = spec.level_db(ref**2 if args.scaling in ("power", "psd") else ref)
     ax.plot(spec.freq_hz, db, "k-", lw=0.6)
     top = float(np.max(db))
     ax.set_ylim(top - args.db_range, top + 8)
     ax.set_xlim(0, spec.freq_hz[-1])
     label = {"rms": "rms", "peak": "peak", "power": "mean square", "psd": "PSD"}[args.scaling]
-    ax.set_ylabel(f"dB re 1 {unit_label(sig.unit)} ({label})")
+    ax.set_ylabel(f"{ref_label} ({label})")
     ax.set_xlabel("frequency [Hz]")
     no_offset(ax.xaxis)
     ax.grid(alpha=0.3)

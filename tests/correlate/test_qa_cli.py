@@ -210,3 +210,27 @@ def test_output_under_a_file_fails_before_anything_is_written(runup, tmp_path, c
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and f"{tmp_path}/afile is a file, not a folder" in err[0], err
     assert sorted(p.name for p in tmp_path.iterdir()) == ["afile"]
+
+
+def test_spectrum_figure_in_db_re_1e6_m_s2(constant, monkeypatch, capsys):
+    # the spectrum figure said "dB re 1 m/s^2" while every other figure (and the README) uses
+    # dB re 1e-6 m/s^2 for acceleration
+    from matplotlib.figure import Figure
+
+    seen = {}
+    save = Figure.savefig
+
+    def spy(self, fname, *a, **k):
+        ax = self.axes[0]
+        seen["ylabel"] = ax.get_ylabel()
+        seen["max_db"] = max(float(np.max(ln.get_ydata())) for ln in ax.get_lines()
+                             if len(ln.get_ydata()) > 100)
+        return save(self, fname, *a, **k)
+
+    monkeypatch.setattr(Figure, "savefig", spy)
+    assert main(["spectrum", str(constant / "c.h5"), "--rpm", "1797", "--mesh-order", "23",
+                 "--png", str(constant / "s.png")]) == 0
+    assert seen["ylabel"] == "dB re 1e-6 m/s^2 (rms)"
+    # a unit sine: 0.7071 m/s^2 rms = 117.0 dB re 1e-6; its line (688.85 Hz) falls between
+    # 1 Hz bins, so the Hann peak reads up to 1.42 dB low (scalloping loss)
+    assert 117.0 - 1.45 < seen["max_db"] < 117.0 + 0.05, seen
