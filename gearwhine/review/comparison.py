@@ -181,5 +181,6 @@ def write_review_rrd(
         cuts_rpm_simulated=None if sim_cuts is None else sim_cuts.rpm,
         cuts_simulated=None if sim_cuts is None else _cuts_dict(sim_cuts),
         scores=scores, info_markdown=info, series=series, unit=ch.unit,
+        db_ref=level_reference(ch.unit)[0],  # 1e-6 for m/s^2 only: "dB re 1e-6 1" misled
         application_id=app_id, recording_id=rec_id, rpm_confidence=conf, timeline=timeline,
     )

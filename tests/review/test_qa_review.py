@@ -37,3 +37,24 @@ def test_review_refuses_a_simulation_in_another_unit(tmp_path, capsys):
     err = [ln for ln in capsys.readouterr().err.strip().splitlines() if "error" in ln]
     assert len(err) == 1 and "is in g, simulated 'housing' in m/s^2" in err[0], err
     assert not rrd.exists()
+
+
+@pytest.mark.parametrize("unit, ref", [("V", 1.0), ("m/s^2", 1e-6)])
+def test_review_levels_refer_to_1e6_only_for_m_s2(tmp_path, monkeypatch, unit, ref):
+    # a channel in V (or a MAT file's "1") was shown "dB re 1e-6 V": levels 120 dB too high
+    # against docs/correlate.md's rule (1e-6 m/s^2 for acceleration in m/s^2, else 1 unit)
+    import gearwhine.review.rerun_export as rx
+
+    seen = {}
+    real = rx.export_review_rrd
+
+    def spy(path, **kw):
+        seen.update(db_ref=kw.get("db_ref", rx.ACCELERATION_DB_REF), unit=kw.get("unit"))
+        return real(path, **kw)
+
+    monkeypatch.setattr(rx, "export_review_rrd", spy)
+    rec = tmp_path / "r.h5"
+    make_recording(rec, fs=4096.0, duration_s=3.0, unit=unit)
+    assert main(["review", str(rec), "--rrd", str(tmp_path / "r.rrd"),
+                 "--gearset", "neufond2019"]) == 0
+    assert seen == {"db_ref": ref, "unit": unit}
