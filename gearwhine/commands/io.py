@@ -193,9 +193,12 @@ def _check_convert_output(source: str, output: str) -> None:
     ``STORE.h5`` replaced the whole store by one run) or any existing campaign store."""
     from pathlib import Path
 
+    from gearwhine.commands._outputs import check_outputs
     from gearwhine.errors import GearwhineInputError
     from gearwhine.io.store import is_store
 
+    # a missing folder or one under a file: one line naming OUT, not the temporary file's name
+    check_outputs(files=[("OUT", output)])
     out = Path(output)
     if not out.is_file():
         return

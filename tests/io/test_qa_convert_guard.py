@@ -53,3 +53,13 @@ def test_convert_refuses_to_overwrite_its_input_or_a_store(tmp_path, capsys) -> 
     mcap.write_bytes(b"not yet a recording")  # an existing non-HDF5 file may be overwritten
     assert main(["convert", str(csv), str(mcap)]) == 0
     assert load_recording(mcap).n_samples == load_recording(csv).n_samples
+
+
+def test_convert_to_a_missing_folder_names_out(tmp_path, capsys) -> None:
+    # the message named the writer's temporary file ('.../nodir/.c.h5.2kjl9h27.tmp')
+    root = write_small_campaign(tmp_path / "c")
+    src = root / "run1.wav"
+    assert main(["convert", str(src), str(tmp_path / "nodir" / "c.h5")]) == 2
+    err = _err_line(capsys)
+    assert f"OUT {tmp_path}/nodir/c.h5: folder {tmp_path}/nodir does not exist" in err
+    assert ".tmp" not in err
