@@ -200,6 +200,10 @@ def _run(args) -> int:
         if args.channel and args.channel in rec.channel_names and (
                 rec.channel(args.channel).quantity != "acceleration"):
             named = [args.channel]       # a signal of unknown quantity, named on purpose
+        elif not args.channel and not rec.channels_of("acceleration"):
+            only = [c.name for c in rec.channels if c.quantity in ("other", "voltage")]
+            if len(only) == 1:  # the only signal (a MAT file's Data1), as orders/spectrum take
+                named = only
         meas = analyse_run(rec, kin, channels=named, tacho=args.tacho,
                            pulses_per_rev=args.ppr, options=opt,
                            progress=Progress("review: analysing"), **speed)

@@ -3,6 +3,8 @@ are labelled with its mesh orders: 21.6 of the seed set on a 23-tooth spur rig, 
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import pytest
 
 from gearwhine.cli import main
@@ -58,3 +60,17 @@ def test_review_levels_refer_to_1e6_only_for_m_s2(tmp_path, monkeypatch, unit, r
     assert main(["review", str(rec), "--rrd", str(tmp_path / "r.rrd"),
                  "--gearset", "neufond2019"]) == 0
     assert seen == {"db_ref": ref, "unit": unit}
+
+
+_REAL = next((p for p in (Path(__file__).resolve().parents[2].parent / "shared" / "real-data",
+                          Path(__file__).resolve().parents[2].parents[1] / "shared" / "real-data")
+              if p.is_dir()), None)
+
+
+@pytest.mark.skipif(_REAL is None, reason="real recordings absent (shared/real-data)")
+def test_review_takes_the_only_signal_of_a_mat_file(tmp_path, capsys):
+    # orders/spectrum take Data1, the file's only channel; review refused it without --channel
+    rrd = tmp_path / "r.rrd"
+    assert main(["review", str(_REAL / "gear0_2000rpm_chan01.mat"), "--rpm", "2000",
+                 "--rrd", str(rrd)]) == 0, capsys.readouterr().err
+    assert rrd.stat().st_size > 0
