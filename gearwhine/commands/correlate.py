@@ -350,6 +350,7 @@ def _reference_rpm_profile(rec, args, kin, *, blocks: bool = False):
                               frame_s=getattr(args, "frame_s", None))
         conf = prof.diagnostics["ridge_confidence"]
         mc = getattr(args, "min_confidence", 0.5)
+        _check_ridge_inside(prof, args)
         what = (f"tacho-less (order {args.track_order:g}, ridge SNR "
                 f"{float(np.median(prof.diagnostics['ridge_snr_db'])):.1f} dB, "
                 f"{int(np.count_nonzero(conf >= mc))}/{conf.size} frames trusted)")
@@ -357,6 +358,12 @@ def _reference_rpm_profile(rec, args, kin, *, blocks: bool = False):
         meta_tacho = rec.metadata.get("tacho_channel")
         if args.tacho:
             ch = rec.channel(args.tacho)
+            if ch.quantity in ("acceleration", "velocity", "displacement", "sound_pressure"):
+                # its zero crossings would be read as pulses: a speed of thousands of rpm
+                raise GearwhineInputError(
+                    f"{rec.source or 'recording'}: --tacho {args.tacho!r} is an {ch.quantity} "
+                    f"channel, not a tacho or rpm channel (channels "
+                    f"{list(rec.channel_names)}); without a tacho use --track-order or --rpm")
         elif meta_tacho and meta_tacho in rec.channel_names:
             ch = rec.channel(meta_tacho)
         else:
@@ -371,6 +378,8 @@ def _reference_rpm_profile(rec, args, kin, *, blocks: bool = False):
             prof = rpm_from_channel(ch.data, fs, unit=ch.unit if ch.unit else "rpm")
             what = f"rpm channel {ch.name!r}"
         else:
+            if args.ppr is not None and args.ppr < 1:  # not "or": --ppr 0 is not the default
+                raise GearwhineInputError(f"--ppr={args.ppr} must be >= 1")
             ppr = args.ppr or ch.pulses_per_rev or int(
                 rec.metadata.get("tacho_pulses_per_rev", 0) or 1)
             if ppr < 1:
@@ -403,6 +412,29 @@ def _reference_rpm_profile(rec, args, kin, *, blocks: bool = False):
     if not lo > 0:
         raise GearwhineInputError(f"{what}: speed is not > 0 everywhere (min {lo:g} rpm)")
     return rpm, what, prof
+
+
+def _check_ridge_inside(prof, args) -> None:
+    """Refuse a tacho-less speed that sits on an edge of --rpm-range in most trusted frames:
+    the ridge search stops there, so the order's line lies outside the range (or the line of
+    another order was locked), and the speed would be silently wrong."""
+    import numpy as np
+
+    d = prof.diagnostics
+    lo, hi = d["rpm_range"]
+    bin_rpm = 60.0 / (float(d["frame_s"]) * float(d["order"]))  # one STFT bin, rpm
+    ridge = np.asarray(d["ridge_rpm"], float)
+    trusted = np.asarray(d["ridge_confidence"], float) >= getattr(args, "min_confidence", 0.5)
+    if not trusted.any():
+        return
+    at_edge = trusted & ((ridge - lo <= bin_rpm) | (hi - ridge <= bin_rpm))
+    if np.count_nonzero(at_edge) >= 0.5 * np.count_nonzero(trusted):
+        raise GearwhineInputError(
+            f"--track-order {float(d['order']):g}: the speed found sits on an edge of "
+            f"--rpm-range {lo:g},{hi:g} (median {float(np.median(ridge[at_edge])):.0f} rpm in "
+            f"{np.count_nonzero(at_edge)} of {np.count_nonzero(trusted)} trusted frames): the "
+            "order's line is outside the range or another line was followed; widen or move "
+            "--rpm-range")
 
 
 def _load_for_analysis(args):
@@ -541,6 +573,10 @@ RIDGE_SNR_HINT_DB = 12.0
 
 def _cmd_orders(args) -> int:
     import numpy as np
+
+    from gearwhine.commands._outputs import check_output_options
+
+    check_output_options(args)  # before anything is computed or written
 
     import gearwhine.correlate as gc
 
@@ -699,6 +735,10 @@ def _figure(nrows: int = 1, ncols: int = 1, **kw):
 def _cmd_waterfall(args) -> int:
     import numpy as np
 
+    from gearwhine.commands._outputs import check_output_options
+
+    check_output_options(args)  # before anything is computed or written
+
     import gearwhine.correlate as gc
 
     if not args.png and not args.csv:
@@ -764,7 +804,7 @@ def _cmd_waterfall(args) -> int:
         plt.close(fig)
     print(f"waterfall: {env}{sig.name!r}, {m.amplitude.shape[0]} rows x "
           f"{m.amplitude.shape[1]} bins{' (constant speed: against time)' if constant else ''}"
-          f" -> {args.png or ''} {args.csv or ''}".rstrip(), file=sys.stderr)
+          f" -> {', '.join(str(p) for p in (args.png, args.csv) if p)}", file=sys.stderr)
     return 0
 
 
@@ -790,6 +830,10 @@ def _families(cmap, kin, harmonics, n_max):
 
 def _cmd_sidebands(args) -> int:
     import pandas as pd
+
+    from gearwhine.commands._outputs import check_output_options
+
+    check_output_options(args)  # before anything is computed or written
 
     harmonics = [int(h) for h in _floats(args.harmonics, "--harmonics")]
     rec, sig, sp, kin = _load_for_analysis(args)
@@ -926,20 +970,49 @@ def _simulation_source(path: str):
     return "recording", _load(path)
 
 
-def _sim_modulation(path: str, sim) -> tuple[str, str]:
-    """(model, description) of the planet-pass model a simulation records, or "unknown"."""
+def _sim_metadata(path: str, sim) -> dict:
+    """The simulation's metadata (SIM.h5's ``metadata_json``), else the recording's."""
     import json
 
     meta = dict(getattr(sim, "metadata", {}) or {})
     p = Path(path.split(":", 1)[0]) if ":" in path and not Path(path).exists() else Path(path)
-    if "modulation" not in meta and p.suffix.lower() in (".h5", ".hdf5", ".hdf") and p.exists():
+    filed: dict = {}
+    if p.suffix.lower() in (".h5", ".hdf5", ".hdf") and p.exists():
         import h5py
 
         try:
             with h5py.File(p, "r") as f:
-                meta = json.loads(f.attrs.get("metadata_json", "{}") or "{}")
+                filed = dict(json.loads(f.attrs.get("metadata_json", "{}") or "{}"))
         except (OSError, ValueError):
-            meta = {}
+            filed = {}
+    # the recording's own planet-pass model first when it records one (as before)
+    return {**filed, **meta} if "modulation" in meta else {**meta, **filed}
+
+
+def _warn_sim_vs_run(sim_meta: dict, meas) -> None:
+    """One line each: a simulated housing at rounding level (its scores measure noise), or a
+    simulation at another output torque than the measured run."""
+    level = sim_meta.get("housing_relative_level")
+    if isinstance(level, (int, float)) and level < 1e-9:  # runup.ROUNDOFF_LEVEL
+        print(f"compare: warning: the simulated housing accelerometer is at rounding level "
+              f"({level:.1e} of the mesh deflections, model {sim_meta.get('model', '?')}); "
+              "its scores compare noise with the measurement (simulate with --model full)",
+              file=sys.stderr)
+    t_sim = sim_meta.get("torque_nm")
+    t_run = dict(getattr(meas, "metadata", {}) or {}).get("output_torque_nm")
+    try:
+        t_sim, t_run = float(t_sim), float(t_run)
+    except (TypeError, ValueError):
+        return
+    if math.isfinite(t_sim) and math.isfinite(t_run) and abs(t_sim - t_run) > 0.02 * max(
+            abs(t_run), 1.0):
+        print(f"compare: warning: the simulation is at {t_sim:g} N m output torque, the "
+              f"measured run at {t_run:g} N m", file=sys.stderr)
+
+
+def _sim_modulation(path: str, sim) -> tuple[str, str]:
+    """(model, description) of the planet-pass model a simulation records, or "unknown"."""
+    meta = _sim_metadata(path, sim)
     used = str(meta.get("modulation", "unknown"))
     text = str(meta.get("modulation_description", used))
     if used == "unknown":
@@ -987,8 +1060,27 @@ def _sim_lines_waterfall(sim, channel: str | None, freq_resolution_hz: float):
                                          freq_resolution_hz=freq_resolution_hz), (speed, freq, amp)
 
 
+#: Units compare brings to SI before scoring: (factor to the SI unit, SI unit).
+_TO_SI = {"g": (9.80665, "m/s^2"), "mm/s": (1e-3, "m/s"), "mm": (1e-3, "m"), "um": (1e-6, "m")}
+
+
+def _in_si(ch):
+    """The channel in SI units (g -> m/s^2, mm/s -> m/s, mm, um -> m), else unchanged."""
+    import dataclasses
+
+    factor, unit = _TO_SI.get(ch.unit, (1.0, ch.unit))
+    if factor == 1.0:
+        return ch
+    return dataclasses.replace(ch, data=ch.data * factor, unit=unit)
+
+
 def _cmd_compare(args) -> int:
+    import numpy as np
     import pandas as pd
+
+    from gearwhine.commands._outputs import check_output_options
+
+    check_output_options(args)  # before anything is computed or written
 
     import gearwhine.correlate as gc
 
@@ -1011,7 +1103,7 @@ def _cmd_compare(args) -> int:
               else [f"{o:g}" for o in orders])
     harmonics = [int(h) for h in _floats(args.harmonics, "--harmonics")]
     out = Path(args.out)
-    msig = _signal_channel(meas, args.channel)
+    msig = _in_si(_signal_channel(meas, args.channel))
     msp = reference_speed(meas, args, kin)
     mrpm, mwhat, mtrust = msp.rpm, msp.what, trust(msp, args)
     fs_m = meas.sample_rate_hz
@@ -1029,13 +1121,20 @@ def _cmd_compare(args) -> int:
 
     used, used_text = _sim_modulation(args.sim, sim)
     print(f"compare: the simulation's planet-pass model: {used_text}", file=sys.stderr)
+    _warn_sim_vs_run(_sim_metadata(args.sim, sim), meas)
     if used != args.modulation:
         print(f"compare: warning: the simulation used --modulation {used}, not "
               f"{args.modulation} (--modulation)", file=sys.stderr)
     sim_fams = None
     if kind == "recording":
-        ssig = _signal_channel(sim, args.sim_channel or (
-            args.channel if args.channel in sim.channel_names else None))
+        ssig = _in_si(_signal_channel(sim, args.sim_channel or (
+            args.channel if args.channel in sim.channel_names else None)))
+        if ssig.unit != msig.unit:
+            # same numbers in different units were scored as equal (0 dB for g vs m/s^2)
+            raise GearwhineInputError(
+                f"--sim {args.sim}: channel {ssig.name!r} is in {ssig.unit or 'no unit'}, the "
+                f"measured {msig.name!r} in {msig.unit or 'no unit'}: the levels cannot be "
+                "compared")
         # the simulated recording's own tacho (its metadata / channel ppr, sun by default)
         sargs = argparse.Namespace(**{**vars(args), "tacho": None, "channel": ssig.name,
                                       "track_order": None, "ppr": None, "tacho_shaft": None,
@@ -1050,6 +1149,10 @@ def _cmd_compare(args) -> int:
         sname = ssig.name
     else:
         sname, swf, raw = _sim_lines_waterfall(sim, args.sim_channel or args.channel, df_hz)
+        if msig.unit != "m/s^2":
+            print(f"compare: warning: the simulation's waterfall is in m/s^2, the measured "
+                  f"{msig.name!r} in {msig.unit or 'no unit'}: levels are not comparable",
+                  file=sys.stderr)
         swhat = "simulation speeds"
         if ref != "sun":
             swf = gc.Waterfall(freq_hz=swf.freq_hz, rpm=kin.convert_rpm(swf.rpm, "sun", ref),
@@ -1059,6 +1162,15 @@ def _cmd_compare(args) -> int:
         scuts = gc.order_cuts(swf, orders, bandwidth=2 * df_hz, bandwidth_unit="hz",
                               labels=tuple(labels), warn_narrow=False)
 
+    # the common grid before anything is written: no overlap leaves no half-written folder
+    try:
+        grid = gc.common_grid(swf, mwf, rpm_step=args.rpm_step, axis_step=df_hz)
+    except GearwhineInputError as exc:
+        raise GearwhineInputError(
+            f"{exc}: simulated {np.nanmin(swf.rpm):.0f}-{np.nanmax(swf.rpm):.0f} rpm, "
+            f"{float(swf.freq_hz[0]):g}-{float(swf.freq_hz[-1]):g} Hz; measured "
+            f"{np.nanmin(mwf.rpm):.0f}-{np.nanmax(mwf.rpm):.0f} rpm, "
+            f"{float(mwf.freq_hz[0]):g}-{float(mwf.freq_hz[-1]):g} Hz ({ref} rpm)") from None
     out.mkdir(parents=True, exist_ok=True)
     written = []
 
@@ -1075,7 +1187,6 @@ def _cmd_compare(args) -> int:
     dbref, _ = _db_reference(msig.unit)
     save(gc.resonance_scores(scuts, mcuts, order_frequency_scale=f_scale, noise_floor=floor,
                              reference=dbref), "resonances.csv")
-    grid = gc.common_grid(swf, mwf, rpm_step=args.rpm_step, axis_step=df_hz)
     sg = gc.to_common_grid(swf, grid, label="sim")
     mg = gc.to_common_grid(mwf, grid, label="measured")
     sim_score = gc.waterfall_similarity(sg, mg)

@@ -149,6 +149,9 @@ def _window_size(text: str) -> tuple[int, int]:
 def _run(args) -> int:
     import warnings
 
+    if args.ppr is not None and args.ppr < 1:  # 0 used to be read as "not given"
+        raise ValueError(f"--ppr={args.ppr} must be >= 1")
+
     from gearwhine.commands._progress import Progress
     from gearwhine.correlate.kinematics import kinematics_from_gearset
     from gearwhine.review.comparison import (
@@ -172,6 +175,11 @@ def _run(args) -> int:
     rec = _load(args.rec, args)
     gs = resolve_gearset(args.gearset, rec)
     kin = kinematics_from_gearset(gs)
+    if not args.gearset and not dict(rec.metadata).get("gearset"):
+        # the order cuts are labelled with this set's mesh orders: say it is an assumption
+        print(f"review: warning: no gear set given (--gearset) or recorded: the bundled "
+              f"{gs.name} is assumed (mesh order {kin.mesh_order('sun'):g} of the sun)",
+              file=sys.stderr)
     opt = AnalysisOptions(max_freq_hz=args.max_freq_hz,
                           freq_resolution_hz=args.freq_resolution_hz)
     speed = {}
@@ -192,6 +200,10 @@ def _run(args) -> int:
         if args.channel and args.channel in rec.channel_names and (
                 rec.channel(args.channel).quantity != "acceleration"):
             named = [args.channel]       # a signal of unknown quantity, named on purpose
+        elif not args.channel and not rec.channels_of("acceleration"):
+            only = [c.name for c in rec.channels if c.quantity in ("other", "voltage")]
+            if len(only) == 1:  # the only signal (a MAT file's Data1), as orders/spectrum take
+                named = only
         meas = analyse_run(rec, kin, channels=named, tacho=args.tacho,
                            pulses_per_rev=args.ppr, options=opt,
                            progress=Progress("review: analysing"), **speed)

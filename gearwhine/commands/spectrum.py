@@ -86,17 +86,18 @@ def _speed(rec, args, kin):
 def _marked_lines(args, kin, speed_known: bool):
     """[(kind, harmonic, offset, order)] of the lines to rate."""
     if not speed_known:
-        if args.mesh_order or args.lines or args.sideband_spacing:
+        if args.mesh_order is not None or args.lines or args.sideband_spacing is not None:
             raise GearwhineInputError("--mesh-order/--lines/--sideband-spacing need a speed: "
                                       "--rpm, a tacho (--tacho) or --track-order")
         return []
     from gearwhine.commands.correlate import _floats
 
-    mesh = args.mesh_order or kin.mesh_order(args.reference)
-    spacing = args.sideband_spacing or float(kin.convert_order(1.0, "planet_pass",
-                                                               args.reference))
+    # "is None", not "or": an explicit 0 is refused below, not replaced by the default
+    mesh = args.mesh_order if args.mesh_order is not None else kin.mesh_order(args.reference)
+    spacing = (args.sideband_spacing if args.sideband_spacing is not None
+               else float(kin.convert_order(1.0, "planet_pass", args.reference)))
     if not (mesh > 0 and spacing > 0):
-        raise GearwhineInputError(f"--mesh-order={mesh!r} and --sideband-spacing={spacing!r} "
+        raise GearwhineInputError(f"--mesh-order={mesh:g} and --sideband-spacing={spacing:g} "
                                   "must be > 0")
     if args.n_sidebands < 0:
         raise GearwhineInputError(f"--n-sidebands={args.n_sidebands} must be >= 0")
@@ -119,6 +120,10 @@ def _marked_lines(args, kin, speed_known: bool):
 def _cmd_spectrum(args) -> int:
     import numpy as np
     import pandas as pd
+
+    from gearwhine.commands._outputs import check_output_options
+
+    check_output_options(args)  # before anything is computed or written
 
     import gearwhine.correlate as gc
     from gearwhine.commands.correlate import (
@@ -209,8 +214,11 @@ def _cmd_spectrum(args) -> int:
             what = (f"mesh harmonic {row['harmonic']}" if row["kind"] == "mesh"
                     else f"order {row['order']:g}")
             verdict = "significant" if row["significant"] else "NOT significant"
+            # snr_db is -inf when the band holds no more than the floor's expected energy
+            level = (f"{row['snr_db']:.1f} dB over the local floor" if np.isfinite(
+                row["snr_db"]) else "not above the local floor")
             print(f"  {what}: order {row['order']:g} = {row['freq_hz']:.3f} Hz, "
-                  f"{row['snr_db']:.1f} dB over the local floor, {verdict}", file=sys.stderr)
+                  f"{level}, {verdict}", file=sys.stderr)
         sb = lines[lines["kind"] == "sideband"]
         if len(sb):
             print(f"  sidebands: {int(sb['significant'].sum())} of {len(sb)} significant",
@@ -221,16 +229,18 @@ def _cmd_spectrum(args) -> int:
 def _plot(args, spec, lines, sig, env, sp) -> None:
     import numpy as np
 
-    from gearwhine.commands.correlate import PlotStyle, _figure, no_offset, unit_label
+    from gearwhine.commands.correlate import PlotStyle, _db_reference, _figure, no_offset
 
     plt, fig, ax = _figure(figsize=(11, 5))
-    db = spec.level_db()
+    # the same reference as every other figure (README: dB re 1e-6 m/s^2 for acceleration)
+    ref, ref_label = _db_reference(sig.unit)
+    db = spec.level_db(ref**2 if args.scaling in ("power", "psd") else ref)
     ax.plot(spec.freq_hz, db, "k-", lw=0.6)
     top = float(np.max(db))
     ax.set_ylim(top - args.db_range, top + 8)
     ax.set_xlim(0, spec.freq_hz[-1])
     label = {"rms": "rms", "peak": "peak", "power": "mean square", "psd": "PSD"}[args.scaling]
-    ax.set_ylabel(f"dB re 1 {unit_label(sig.unit)} ({label})")
+    ax.set_ylabel(f"{ref_label} ({label})")
     ax.set_xlabel("frequency [Hz]")
     no_offset(ax.xaxis)
     ax.grid(alpha=0.3)
@@ -246,7 +256,8 @@ def _plot(args, spec, lines, sig, env, sp) -> None:
                         f"{row['order']:g}")
                 # labels staggered by offset so neighbouring sidebands do not overlap
                 y = top + 7 - 6 * (abs(int(row["offset"])) % 3)
-                ax.text(row["freq_hz"], y, f"{name}\n{row['snr_db']:.0f} dB",
+                snr = f"{row['snr_db']:.0f} dB" if np.isfinite(row["snr_db"]) else "floor"
+                ax.text(row["freq_hz"], y, f"{name}\n{snr}",
                         rotation=0, fontsize=6, ha="center", va="top", color=col,
                         bbox={"fc": "w", "ec": "none", "alpha": 0.7, "pad": 0.5})
     if sp is not None:
