@@ -10,6 +10,18 @@ from _io_helpers import write_small_campaign
 from gearwhine.cli import main
 
 
+def _import_refused(root, tmp_path, capsys, ok):
+    """Import the campaign; when it must fail: exit 2, one line naming run1, no store."""
+    store = tmp_path / "s.h5"
+    rc = main(["campaign", "import", str(root), "--store", str(store)])
+    err = capsys.readouterr().err.strip().splitlines()
+    if ok:
+        assert rc == 0, err
+    else:
+        assert rc == 2 and len(err) == 1 and "run 'run1'" in err[0], err
+    return store, err
+
+
 @pytest.mark.parametrize("sens_unit, ok", [
     ('"mV/g"', False),             # per g on a channel in m/s^2
     ('"V/(m/s^2)"', True),         # consistent
@@ -18,14 +30,10 @@ from gearwhine.cli import main
 ])
 def test_sensitivity_unit_must_match_the_channel_unit(sens_unit, ok, tmp_path, capsys):
     root = write_small_campaign(tmp_path / "c", channel_extra=f"sensitivity_unit = {sens_unit}")
-    store = tmp_path / "s.h5"
-    rc = main(["campaign", "import", str(root), "--store", str(store)])
-    err = capsys.readouterr().err.strip().splitlines()
+    store, err = _import_refused(root, tmp_path, capsys, ok)
     if ok:
-        assert rc == 0, err
         return
-    assert rc == 2 and len(err) == 1, err
-    assert "run 'run1'" in err[0] and "channel 'ch1'" in err[0]
+    assert "channel 'ch1'" in err[0]
     assert "sensitivity_unit='mV/g' is per g but unit='m/s^2'" in err[0]
     assert not store.exists()
 
@@ -42,12 +50,8 @@ def test_speed_range_must_match_the_tacho(extra, ppr, ok, tmp_path, capsys):
     text = text.replace("sample_rate_hz = 10240.0", f"sample_rate_hz = 10240.0\n{extra}", 1)
     text = text.replace("pulses_per_rev = 1", f"pulses_per_rev = {ppr}", 1)
     (root / "campaign.toml").write_text(text)
-    store = tmp_path / "s.h5"
-    rc = main(["campaign", "import", str(root), "--store", str(store)])
-    err = capsys.readouterr().err.strip().splitlines()
+    store, err = _import_refused(root, tmp_path, capsys, ok)
     if ok:
-        assert rc == 0, err
         return
-    assert rc == 2 and len(err) == 1, err
-    assert "run 'run1'" in err[0] and "speed_range_rpm=[" in err[0]
+    assert "speed_range_rpm=[" in err[0]
     assert f"({ppr} ppr)" in err[0] and "pulses_per_rev" in err[0] and not store.exists()
