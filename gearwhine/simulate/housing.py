@@ -1275,9 +1275,13 @@ def _static_dense(k: NDArray, m: NDArray, v0: NDArray, b: Any) -> NDArray[np.flo
     bd = _as_dense_rhs(b, k.shape[0])
     mv0 = m @ v0
     b_flex = bd - mv0 @ (v0.T @ bd)  # force with no component on the rigid-body modes
-    # K + M V0 V0^T M is non-singular (rigid-body eigenvalues 0 -> 1) and equals K on the
-    # flexible subspace
-    x = la.solve(k + mv0 @ mv0.T, b_flex, assume_a="sym")
+    # K + s M V0 V0^T M is non-singular (rigid-body eigenvalues 0 -> s) and equals K on the
+    # flexible subspace for any s > 0 (V0^T b_flex = 0 forces V0^T M x = 0); s of the size of
+    # K's diagonal keeps it well conditioned (s = 1 left rcond ~1e-18 with stiff supports)
+    shift = mv0 @ mv0.T
+    tr = float(np.trace(shift))
+    scale = float(np.trace(k)) / tr if tr > 0 else 1.0
+    x = la.solve(k + scale * shift, b_flex, assume_a="sym")
     return x - v0 @ (mv0.T @ x)
 
 

@@ -342,6 +342,9 @@ def test_full_model_with_stiff_housing_equals_the_grounded_drivetrain(seed, coar
     assert all(len(r["gear_dofs"]) == 5 and r["gear_dofs"][0].endswith(".ux") for r in rows)
 
 
+# the static residual's solve with stiff supports was ill-conditioned (rcond 4e-18) before the
+# rigid-body shift was scaled to K (housing._static_dense): a warning here is a regression
+@pytest.mark.filterwarnings("error::scipy.linalg.LinAlgWarning")
 def test_flexible_housing_only_lowers_the_grounded_drivetrain(seed, coarse_housing) -> None:
     # Why the full model's sun-side pair may lie ABOVE the lumped model's: not the housing.
     # Holding the housing still (every FE DOF = 0) turns the full model into the lumped
