@@ -145,6 +145,11 @@ def test_demo_bad_input_exits_2(tmp_path, capsys):
     assert "runup-999Nm" in capsys.readouterr().err.splitlines()[-1]
     assert main(["demo", "--out", str(tmp_path), "--modal", str(tmp_path / "m.h5")]) == 2
     assert "m.h5: no such file" in capsys.readouterr().err.splitlines()[-1]
+    # an output folder under a file: one line naming it (was the raw "[Errno 20]" text)
+    (tmp_path / "afile").write_text("x")
+    assert main(["demo", "--out", str(tmp_path / "afile" / "d")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "afile is a file, not a folder" in err[0], err
 
 
 def test_find_campaign_points_at_the_source_tree():

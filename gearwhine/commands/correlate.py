@@ -582,6 +582,10 @@ def _cmd_orders(args) -> int:
 
     labels = [t.strip() for t in args.orders.split(",") if t.strip()]
     orders = _floats(args.orders, "--orders")
+    if len(set(orders)) != len(orders):
+        dup = next(o for o in orders if orders.count(o) > 1)
+        raise GearwhineInputError(f"--orders={args.orders!r} names order {dup:g} twice (one "
+                                  "CSV column per order)")
     if any(o <= 0 for o in orders):
         raise GearwhineInputError(f"--orders={args.orders!r} must be > 0")
     if args.method == "vkf" and args.bandwidth_unit == "order":

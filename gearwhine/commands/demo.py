@@ -84,9 +84,15 @@ def _run(args) -> int:
     from gearwhine.commands.simulate import check_modulation_args
 
     check_modulation_args(args, None)  # the width against N: in run_demo
-    if args.transfer_sensor:
-        from gearwhine.errors import GearwhineInputError
+    from pathlib import Path
 
+    from gearwhine.errors import GearwhineInputError
+
+    out = Path(args.out)
+    blocker = next((p for p in (out, *out.parents) if p.exists()), None)
+    if blocker is not None and not blocker.is_dir():
+        raise GearwhineInputError(f"--out {out}: {blocker} is a file, not a folder")
+    if args.transfer_sensor:
         raise GearwhineInputError("demo: --transfer-sensor does not apply (the table's sensors "
                                   "are matched to the bench channels by name)")
     res = run_demo(args.out, campaign_dir=args.campaign, runs=runs, speeds_rpm=speeds,

@@ -133,6 +133,9 @@ def runup(tmp_path_factory):
      "--tacho 'acc' is an acceleration channel"),
     (["spectrum", "{r}", "--csv", "{o}", "--tacho", "acc"],
      "--tacho 'acc' is an acceleration channel"),
+    # an order given twice wrote one column silently
+    (["orders", "{r}", "--orders", "21.6,43.2,21.6", "--csv", "{o}"],
+     "names order 21.6 twice"),
 ])
 def test_bad_numbers_and_channels_are_one_line_exit_2(runup, tmp_path, capsys, argv, needle):
     out = tmp_path / "out.csv"
