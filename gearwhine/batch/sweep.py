@@ -280,8 +280,7 @@ def _compute(setup: SweepSetup, variant: Variant) -> dict[str, Any]:
                      f"({level[1]:.1e} of the mesh deflections; the lumped model's rigid ring "
                      "radiates nothing for this phasing, use model = \"full\")")
     # a separated mesh (unloaded planet) has no spring and no STE the chain uses
-    loaded = np.any(np.asarray(exc.k_mesh_n_per_m) != 0.0, axis=1)
-    ste = np.asarray(exc.ste_m)[loaded]
+    ste = np.asarray(exc.ste_m)[exc.loaded_meshes]
     ste_pp = (ste.max(axis=1) - ste.min(axis=1)).max() * 1e6
     with np.errstate(divide="ignore"):
         lw_mean = (10.0 * math.log10(float(np.nanmean(10.0 ** (lw / 10.0))))

@@ -197,7 +197,7 @@ def _excitation(args) -> int:
     print(f"excitation of {gs.name} at {exc.torque_nm:g} N m -> {out}")
     print(f"  contact {d.get('contact')}, body coupling {d.get('body_coupling')}, "
           f"{exc.n_positions} positions, {exc.load_distribution_n.shape[-1]} slices")
-    loaded = loaded_meshes(exc)
+    loaded = exc.loaded_meshes
     for j in range(exc.n_meshes):
         kind = "sun-planet" if j < n else "ring-planet"
         if not loaded[j]:
@@ -221,14 +221,6 @@ def _excitation(args) -> int:
     return 0
 
 
-def loaded_meshes(exc):
-    """(2N,) bool: meshes that carry load at some sun position (False: an unloaded planet's
-    separated mesh, whose STE the contact does not define)."""
-    import numpy as np
-
-    return np.any(np.asarray(exc.load_n) > 0, axis=1)
-
-
 def harmonic_content_lines(exc) -> list[str]:
     """The STE harmonic content printed by ``gearwhine excitation``: rms amplitude per band of
     mesh harmonics (sun-planet and ring-planet mesh of the first loaded planet), the bands'
@@ -236,7 +228,7 @@ def harmonic_content_lines(exc) -> list[str]:
     import numpy as np
 
     n = exc.n_planets
-    loaded = loaded_meshes(exc)
+    loaded = exc.loaded_meshes
     hmax = exc.n_positions // 2 - 1
     h = exc.harmonics(hmax).amplitude
     bands = [(1, 1), (2, 10), (11, 20), (21, 60), (61, 100), (101, hmax)]
@@ -307,7 +299,7 @@ def _plots(exc, folder: Path, name: str) -> list[Path]:
         plt.close(fig)
         written.append(path)
 
-    sep = ~loaded_meshes(exc)
+    sep = ~exc.loaded_meshes
     for j in np.flatnonzero(sep):
         labels[j] += " (separated: no STE)"
     _curves(np.where(sep[:, None], np.nan, exc.ste_m * 1e6), "STE [um]", "ste.png",

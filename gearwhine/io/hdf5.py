@@ -388,12 +388,7 @@ def read_raw_hdf5(group: Any, *, source: str | None = None,
     try:
         return _read_channels(group, cg, names, n, fs, where, source, fh)
     except (RuntimeError, KeyError, OSError) as exc:
-        if isinstance(exc, OSError) and getattr(exc, "filename", None):
-            raise
-        # h5py's errors for a corrupt object header / heap, or an unresolvable link
-        raise GearwhineInputError(
-            f"{where}corrupt or unreadable HDF5 structure ({type(exc).__name__}: {exc})"
-        ) from None
+        raise _structure_error(exc, where) from None
     finally:
         if fh is not None:
             fh.close()
@@ -587,11 +582,7 @@ def _read_raw_any(source, *, group=None, channels=None) -> RawRecording:
             label = f"{path}:{member.strip('/')}" if member and member.strip("/") else str(path)
             return read_raw_hdf5(g, source=label, channels=channels)
         except (RuntimeError, KeyError, OSError) as exc:
-            if isinstance(exc, OSError) and getattr(exc, "filename", None):
-                raise
-            raise GearwhineInputError(
-                f"{path}: corrupt or unreadable HDF5 structure ({type(exc).__name__}: {exc})"
-            ) from None
+            raise _structure_error(exc, f"{path}: ") from None
 
 
 def _member(f: Any, path: Path, member: str | None) -> Any:
@@ -680,3 +671,12 @@ def read_generic_hdf5(
                 )
     return RawRecording(sample_rate_hz=float(sample_rate_hz), channels=tuple(out),
                         source=str(path))
+
+
+def _structure_error(exc: Exception, where: str) -> Exception:
+    """h5py's error for a corrupt object header / heap or an unresolvable link as one named
+    line; an OSError about a file of its own (missing, no permission) is passed on as is."""
+    if isinstance(exc, OSError) and getattr(exc, "filename", None):
+        return exc
+    return GearwhineInputError(
+        f"{where}corrupt or unreadable HDF5 structure ({type(exc).__name__}: {exc})")

@@ -128,6 +128,21 @@ def _cache_note(events: list) -> str:
     return " from the cache" if events and events[-1].status == "hit" else ""
 
 
+def _demo_excitation(gs, torque_nm: float, speeds: np.ndarray, fmax_hz: float, **cache_kw):
+    """(excitation, n_harmonics) of one torque through the cache, with the same sampling and
+    harmonics as `gearwhine simulate` by default: STE harmonics converged up to the highest
+    the response uses below ``fmax_hz`` at the lowest speed."""
+    from gearwhine.io.cache import cached_excitation
+    from gearwhine.io.sector_cache import sector_influence_cached
+    from gearwhine.simulate.runup import converged_sampling
+
+    positions, n_conv, n_harm = converged_sampling(gs, speeds, fmax_hz)
+    exc = cached_excitation(gs, torque_nm=torque_nm, n_positions=positions,
+                            n_harmonics_converged=n_conv, body_influence=sector_influence_cached,
+                            **cache_kw)
+    return exc, n_harm
+
+
 def _excitation_job(gearset_ref: str, torque_nm: float, speeds: np.ndarray,
                     fmax_hz: float) -> float:
     """Compute one torque's excitation into the cache (a worker process); seconds taken.
@@ -136,18 +151,12 @@ def _excitation_job(gearset_ref: str, torque_nm: float, speeds: np.ndarray,
     path): the same content, hence the same cache key."""
     import warnings
 
-    from gearwhine.io.cache import cached_excitation
-    from gearwhine.io.sector_cache import sector_influence_cached
     from gearwhine.simulate.gearset import load_gearset
-    from gearwhine.simulate.runup import converged_sampling
 
     t0 = time.perf_counter()
-    gs = load_gearset(gearset_ref)
-    positions, n_conv, _ = converged_sampling(gs, speeds, fmax_hz)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")   # kept in the cache entry, replayed by the main process
-        cached_excitation(gs, torque_nm=torque_nm, n_positions=positions,
-                          n_harmonics_converged=n_conv, body_influence=sector_influence_cached)
+        _demo_excitation(load_gearset(gearset_ref), torque_nm, speeds, fmax_hz)
     return time.perf_counter() - t0
 
 
@@ -175,7 +184,7 @@ def _simulate(gs, torque_nm: float, speeds: np.ndarray, sensors: Sequence[tuple[
               progress_factory, modulation: str = "transfer", transfers=None,
               use_cache: bool = True, prefetched_s: float | None = None):
     """One simulated run-up: (Simulation record, per-sensor lines, modal, excitation, meta)."""
-    from gearwhine.io.cache import cached_excitation, cached_modal_basis
+    from gearwhine.io.cache import cached_modal_basis
     from gearwhine.io.simulation_h5 import Simulation
     from gearwhine.simulate.acoustics import critical_frequency_hz
     from gearwhine.simulate.modal import housing_params_from_gearset
@@ -190,15 +199,8 @@ def _simulate(gs, torque_nm: float, speeds: np.ndarray, sensors: Sequence[tuple[
 
     t0 = time.perf_counter()
     events: list = []
-    # the same sampling and harmonics as `gearwhine simulate` by default: STE harmonics
-    # converged up to the highest the response uses below fmax_hz at the lowest speed
-    from gearwhine.io.sector_cache import sector_influence_cached
-    from gearwhine.simulate.runup import converged_sampling
-
-    positions, n_conv, n_harm = converged_sampling(gs, speeds, fmax_hz)
-    exc = cached_excitation(gs, torque_nm=torque_nm, n_positions=positions,
-                            n_harmonics_converged=n_conv, body_influence=sector_influence_cached,
-                            enabled=use_cache, on_event=events.append)
+    exc, n_harm = _demo_excitation(gs, torque_nm, speeds, fmax_hz, enabled=use_cache,
+                                   on_event=events.append)
     t1 = time.perf_counter()
     if prefetched_s is not None and events and events[-1].status == "hit":
         note = f" (computed alongside the first run in {prefetched_s:.1f} s)"

@@ -101,11 +101,7 @@ def plot_metrics_vs_keys(table: Mapping[str, Any], keys: Sequence[str], metrics:
     n_err = int((~ok).sum())
     fig.suptitle((title + ": " if title else "") + f"{ok.sum()} variants"
                  + (f" ({n_err} failed, not shown)" if n_err else ""), fontsize=10)
-    fig.tight_layout()
-    out = Path(path)
-    fig.savefig(out, dpi=110)
-    plt.close(fig)
-    return out
+    return _save(fig, path)
 
 
 def plot_pareto(table: Mapping[str, Any], x_metric: str, y_metric: str, path: str | Path, *,
@@ -138,6 +134,13 @@ def plot_pareto(table: Mapping[str, Any], x_metric: str, y_metric: str, path: st
     n_bad = int((~good).sum())
     ax.set_title((title + ": " if title else "") + f"{int(good.sum())} variants"
                  + (f", {n_bad} without both metrics" if n_bad else ""), fontsize=10)
+    return _save(fig, path)
+
+
+def _save(fig, path: str | Path) -> Path:
+    """Lay out, write (110 dpi) and close a figure; the path written."""
+    import matplotlib.pyplot as plt
+
     fig.tight_layout()
     out = Path(path)
     fig.savefig(out, dpi=110)

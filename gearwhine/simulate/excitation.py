@@ -259,6 +259,13 @@ class Excitation:
         return self.ste_m.mean(axis=1)
 
     @property
+    def loaded_meshes(self) -> NDArray[np.bool_]:
+        """(2N,) bool: meshes that carry load at some sun position. False is an unloaded
+        planet's separated mesh: no contact, so its ``ste_m`` row is a placeholder the contact
+        does not define, and the dynamics give it no spring."""
+        return np.any(np.asarray(self.load_n) > 0, axis=1)
+
+    @property
     def load_sharing_factor(self) -> float:
         """ISO 6336 K_gamma = N x max share (1 for perfect sharing)."""
         return float(self.n_planets * np.max(self.load_sharing))
